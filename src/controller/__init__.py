@@ -1,0 +1,1 @@
+"""mav-igc controller package."""
