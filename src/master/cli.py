@@ -1,0 +1,68 @@
+"""The `mav-igc` command line.
+
+Each sub-command lives in the package it belongs to and is imported lazily, so
+`mav-igc run` does not import the synthesis stack (cvxpy) and `mav-igc trim`
+does not import fmpy.
+
+Exit codes: 0 success, 1 a mission or check that ran but failed, 2 bad input
+(one line on stderr naming the file, key or variable; no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from fmikit.errors import InputError
+
+__all__ = ["main"]
+
+# sub-command -> (module, function that adds arguments, function that runs)
+_COMMANDS: dict[str, tuple[str, str]] = {
+    "trim": ("plant.cli", "Trim the MAV (straight level flight or a steady climbing turn)."),
+    "modes": ("plant.cli", "Linearise about a trim and name the modes, beside the paper's table."),
+    "design": ("controller.cli", "Synthesise the discrete SOF H-infinity IGC gain (LMI + GA)."),
+    "run": ("master.runcli", "Run a scenario file through the three FMUs."),
+    "export-ssp": ("master.ssp", "Export a scenario as an SSP 1.0 package."),
+    "build": ("fmikit.buildall", "Build the FMUs (same code as build_fmus.py)."),
+}
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mav-igc",
+        description="Integrated guidance and control of a 150 mm MAV as FMI co-simulation components.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module, help_text) in _COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module, _name=name)
+        mod = importlib.import_module(module)
+        getattr(mod, "add_arguments_" + name.replace("-", "_"))(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    mod = importlib.import_module(args._module)
+    run = getattr(mod, "run_" + args._name.replace("-", "_"))
+    try:
+        return int(run(args) or 0)
+    except InputError as exc:
+        print(f"mav-igc {args._name}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mav-igc {args._name}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
