@@ -1,0 +1,332 @@
+"""Algorithm I of Harikumar et al. (waypoint navigation in the IGC framework), pure logic.
+
+Frames and conventions (see also `supervisor/README.md`):
+
+- Local NED flat earth, origin at home: x = north (the paper's X_I), y = east (Y_I).
+- psi, chi: heading and course angle, measured clockwise from north [rad] (NED, 3-2-1).
+  The paper defines chi as the angle of the velocity vector from the X' (north) axis and
+  assumes chi ~ psi (small sideslip, no wind). The supervisor receives `psi` and uses it as
+  chi; with wind or sideslip this is an approximation (documented choice).
+- sigma = atan2(x_f - x, y_f - y), paper eq. (sigma1): the angle of the line of sight (LOS)
+  measured from the Y' (east) axis towards north. Written with the two-argument arctangent
+  so it is correct in all four quadrants.
+- rho = pi/2 - (chi + sigma), paper eq. (rho1), wrapped to (-pi, pi]. Since
+  pi/2 - sigma = atan2(y_f - y, x_f - x) is the LOS bearing lambda (clockwise from north),
+  rho = lambda - chi: the LOS bearing relative to the velocity vector.
+  **rho > 0 <=> the waypoint is to the RIGHT of the velocity vector**, so a right turn
+  (positive bank phi, chi increasing in NED) reduces it. Hence roll-hold uses
+  phi_ref = sgn(rho) phi_r with positive = right wing down. At rho = pi exactly (waypoint
+  dead astern) the wrap gives +pi and the turn is to the right.
+- r_a = sqrt((x_f - x)^2 + (y_f - y)^2), eq. (ra1); d = r_a sin(rho), eq. (Glawd): the
+  miss distance, positive when the waypoint is to the right.
+- PN guidance: a_c = N Va^2 d / r_a^2 = N Va^2 sin(rho) / r_a, eq. (gdlawf); positive a_c
+  turns right. The LOS rate is sigma_dot = -Va sin(rho) / r_a, eq. (losr).
+- Feasibility: r_a > 2 R_min sin|rho|, eq. (rcons4) with N = 2. The paper writes sin(rho);
+  the absolute value makes the test symmetric for left turns (rho < 0), where the literal
+  form would always pass.
+
+Algorithm I (section IV-B), evaluated once per sample in `update`:
+  STEP I   compute rho (and r_a);
+  STEP II  if |rho| > rho_switch: roll-hold, phi_ref = sgn(rho) phi_r;
+           elif r_a > 2 R_min sin|rho|: IGC mode (controller eq. (igclaw)) -> STEP III;
+           else: waypoint infeasible -> STEP IV;
+  STEP III if r_a < r_t: waypoint reached -> STEP IV;
+  STEP IV  switch to the next waypoint (after the last one: mission complete).
+Additions (reported, not in the paper): a missed-waypoint detector (closest approach passed
+with r_a > r_t), with `on_missed = "continue"` (paper: keep trying) or `"advance"`; and
+`reach_check = "any"` to test r_a < r_t before STEP II in every mode (default "igc": paper).
+
+Signatures follow python-control: `update(t, x, u, params) -> x_next`,
+`output(t, x, u, params) -> y`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from enum import IntEnum
+from typing import Any
+
+from supervisor.params import SupervisorParams, Waypoint
+
+__all__ = [
+    "Event",
+    "Geometry",
+    "Mode",
+    "SupervisorInputs",
+    "SupervisorOutputs",
+    "SupervisorState",
+    "guidance_geometry",
+    "initial_state",
+    "is_feasible",
+    "output",
+    "pn_acceleration",
+    "update",
+    "wrap_pi",
+]
+
+
+class Mode(IntEnum):
+    """Supervisor mode (FMU output `mode`)."""
+
+    IGC = 0        #: IGC controller with miss-distance feedback, |rho| <= rho_switch
+    ROLL_HOLD = 1  #: constant roll command phi_ref = sgn(rho) phi_r (0 after completion)
+
+
+class Event(IntEnum):
+    """Waypoint events (FMU output `last_event`)."""
+
+    NONE = 0
+    REACHED = 1
+    INFEASIBLE = 2
+    MISSED = 3
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Guidance geometry of section III for one waypoint.
+
+    sigma:         LOS angle from the east (Y') axis towards north [rad], eq. (sigma1).
+    rho:           LOS angle relative to the velocity, (-pi, pi], >0 = waypoint right [rad].
+    range:         r_a, distance to the waypoint [m], eq. (ra1).
+    miss_distance: d = r_a sin(rho) [m], eq. (Glawd).
+    """
+
+    sigma: float
+    rho: float
+    range: float
+    miss_distance: float
+
+
+@dataclass(frozen=True)
+class SupervisorInputs:
+    """Inputs of Algorithm I.
+
+    gps_north, gps_east: position fix in NED [m] (held between GPS fixes by the plant).
+    psi: heading, clockwise from north [rad], used as the course chi (small beta, no wind).
+    """
+
+    gps_north: float
+    gps_east: float
+    psi: float
+
+
+@dataclass(frozen=True)
+class SupervisorState:
+    """Discrete state of the supervisor (everything needed for snapshot/restore).
+
+    waypoint_index:   current waypoint, 0-based (stays at the last one after completion).
+    mode:             `Mode` decided at the last update.
+    mission_complete: True once the last waypoint was reached, skipped or (advance) missed.
+    n_reached, n_infeasible, n_missed: event counters [-].
+    last_event:       most recent `Event` so far (sticky; NONE until the first event).
+    last_event_time:  time of that event [s] (NaN if none).
+    range_prev:       r_a at the previous update for this waypoint [m] (NaN: none yet).
+    range_min:        smallest r_a seen since the waypoint became current or since the
+                      last miss [m] (inf: none yet).
+    n_increase:       consecutive increases of r_a since that minimum [-].
+    armed:            True once IGC mode was used for this approach (a miss needs it).
+    """
+
+    waypoint_index: int = 0
+    mode: int = int(Mode.IGC)
+    mission_complete: bool = False
+    n_reached: int = 0
+    n_infeasible: int = 0
+    n_missed: int = 0
+    last_event: int = int(Event.NONE)
+    last_event_time: float = math.nan
+    range_prev: float = math.nan
+    range_min: float = math.inf
+    n_increase: int = 0
+    armed: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (JSON-serialisable with Python's json: NaN/inf allowed)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SupervisorState:
+        """Inverse of `to_dict`; rejects unknown or missing keys."""
+        names = {f.name for f in fields(cls)}
+        if set(data) != names:
+            raise ValueError(f"SupervisorState.from_dict: keys differ: unknown "
+                             f"{sorted(set(data) - names)}, missing {sorted(names - set(data))}")
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class SupervisorOutputs:
+    """Outputs of the supervisor; the names are the FMU variable contract.
+
+    miss_distance [m], rho [rad], range [m]: geometry for the current waypoint.
+    mode: `Mode` as int; phi_ref [rad]: roll reference (used in roll-hold mode).
+    waypoint_index (0-based), mission_complete, n_reached, n_infeasible, n_missed,
+    last_event (`Event` as int).
+    """
+
+    miss_distance: float
+    rho: float
+    range: float
+    mode: int
+    phi_ref: float
+    waypoint_index: int
+    mission_complete: bool
+    n_reached: int
+    n_infeasible: int
+    n_missed: int
+    last_event: int
+
+
+def wrap_pi(angle: float) -> float:
+    """Wrap an angle [rad] to (-pi, pi]."""
+    wrapped = math.remainder(angle, 2.0 * math.pi)  # in [-pi, pi]
+    return math.pi if wrapped <= -math.pi else wrapped
+
+
+def guidance_geometry(north: float, east: float, chi: float, waypoint: Waypoint) -> Geometry:
+    """Section III geometry of the MAV at (north, east) [m], course chi [rad] to `waypoint`.
+
+    sigma = atan2(x_f - x, y_f - y) (eq. sigma1, from the east axis), rho = pi/2 - (chi +
+    sigma) wrapped to (-pi, pi] (eq. rho1), r_a (eq. ra1), d = r_a sin(rho) (eq. Glawd).
+    """
+    dn = waypoint.north - north
+    de = waypoint.east - east
+    sigma = math.atan2(dn, de)
+    rho = wrap_pi(0.5 * math.pi - (chi + sigma))
+    r_a = math.hypot(dn, de)
+    return Geometry(sigma=sigma, rho=rho, range=r_a, miss_distance=r_a * math.sin(rho))
+
+
+def pn_acceleration(rho: float, range_: float, airspeed: float, nav_constant: float) -> float:
+    """PN lateral acceleration a_c = N Va^2 sin(rho) / r_a [m/s^2], eq. (gdlawf).
+
+    Equal to k_1 d with k_1 = N Va^2 / r_a^2 (eq. alos6). Positive = towards the right.
+    Not used by Algorithm I itself (the IGC controller realises it); provided for tests and
+    analysis. range_ [m] must be > 0.
+    """
+    return nav_constant * airspeed**2 * math.sin(rho) / range_
+
+
+def is_feasible(range_: float, rho: float, R_min: float) -> bool:
+    """Turn-radius feasibility, eq. (rcons4): r_a > 2 R_min sin|rho|.
+
+    Equivalent to "the N = 2 PN arc, radius r_a / (2 sin|rho|), is no tighter than R_min".
+    """
+    return range_ > 2.0 * R_min * abs(math.sin(rho))
+
+
+def _geometry(state: SupervisorState, u: SupervisorInputs, params: SupervisorParams
+              ) -> Geometry:
+    return guidance_geometry(u.gps_north, u.gps_east, u.psi,
+                             params.waypoints[state.waypoint_index])
+
+
+def initial_state(params: SupervisorParams, u: SupervisorInputs | None = None
+                  ) -> SupervisorState:
+    """State at the start of the mission (waypoint 0, no events).
+
+    With inputs `u`, the initial mode follows STEP II (roll-hold if |rho| > rho_switch) so
+    that outputs before the first update are consistent; no event is raised.
+    """
+    state = SupervisorState()
+    if u is not None:
+        geo = _geometry(state, u, params)
+        mode = Mode.ROLL_HOLD if abs(geo.rho) > params.rho_switch else Mode.IGC
+        state = replace(state, mode=int(mode))
+    return state
+
+
+def _advance(s: dict[str, Any], params: SupervisorParams) -> None:
+    """STEP IV: switch to the next waypoint, reset the per-approach tracker (in place)."""
+    s.update(range_prev=math.nan, range_min=math.inf, n_increase=0, armed=False)
+    if s["waypoint_index"] + 1 >= len(params.waypoints):
+        s["mission_complete"] = True
+        s["mode"] = int(Mode.ROLL_HOLD)  # wings level: phi_ref = 0 after completion
+    else:
+        s["waypoint_index"] += 1
+
+
+def _event(s: dict[str, Any], event: Event, t: float) -> None:
+    counter = {Event.REACHED: "n_reached", Event.INFEASIBLE: "n_infeasible",
+               Event.MISSED: "n_missed"}[event]
+    s[counter] += 1
+    s["last_event"] = int(event)
+    s["last_event_time"] = float(t)
+
+
+def update(t: float, state: SupervisorState, u: SupervisorInputs, params: SupervisorParams
+           ) -> SupervisorState:
+    """One sample of Algorithm I at time t [s]; returns the next state.
+
+    Several events can happen in one sample (e.g. reached, then the next waypoint is found
+    infeasible): the loop re-evaluates STEP I-III for each new waypoint until a mode is
+    settled or the mission is complete. Repeating a call with identical inputs changes
+    nothing (the decision is a function of the inputs and the waypoint index).
+    """
+    if state.mission_complete:
+        return state
+    s = asdict(state)
+    for _ in range(len(params.waypoints) + 1):
+        if s["mission_complete"]:
+            break
+        geo = guidance_geometry(u.gps_north, u.gps_east, u.psi,
+                                params.waypoints[s["waypoint_index"]])
+        r_a = geo.range
+        # Missed-waypoint tracker: r_a passed a minimum (> r_t) and keeps increasing.
+        if r_a < s["range_min"]:
+            s["range_min"] = r_a
+            s["n_increase"] = 0
+        elif r_a > s["range_prev"]:
+            s["n_increase"] += 1
+        elif r_a < s["range_prev"]:
+            s["n_increase"] = 0
+        s["range_prev"] = r_a
+        if (s["armed"] and s["n_increase"] >= params.missed_samples
+                and s["range_min"] >= params.r_t
+                and r_a - s["range_min"] >= params.missed_margin):
+            _event(s, Event.MISSED, t)
+            s.update(range_min=r_a, n_increase=0, armed=False)
+            if params.on_missed == "advance":
+                _advance(s, params)
+                continue
+        if params.reach_check == "any" and r_a < params.r_t:
+            _event(s, Event.REACHED, t)
+            _advance(s, params)
+            continue
+        # STEP II
+        if abs(geo.rho) > params.rho_switch:
+            s["mode"] = int(Mode.ROLL_HOLD)
+            break
+        if is_feasible(r_a, geo.rho, params.R_min):
+            s["mode"] = int(Mode.IGC)
+            s["armed"] = True
+            # STEP III
+            if r_a < params.r_t:
+                _event(s, Event.REACHED, t)
+                _advance(s, params)
+                continue
+            break
+        _event(s, Event.INFEASIBLE, t)
+        _advance(s, params)
+    return SupervisorState(**s)
+
+
+def output(t: float, state: SupervisorState, u: SupervisorInputs, params: SupervisorParams
+           ) -> SupervisorOutputs:
+    """Outputs for state `state` and inputs `u` at time t [s].
+
+    Geometry refers to the current waypoint (the last one after completion). phi_ref is
+    sgn(rho) phi_r in roll-hold mode, 0 in IGC mode and after mission completion.
+    """
+    geo = _geometry(state, u, params)
+    if state.mission_complete or state.mode == Mode.IGC:
+        phi_ref = 0.0
+    else:
+        phi_ref = math.copysign(params.phi_r, geo.rho)
+    return SupervisorOutputs(
+        miss_distance=geo.miss_distance, rho=geo.rho, range=geo.range, mode=int(state.mode),
+        phi_ref=phi_ref, waypoint_index=int(state.waypoint_index),
+        mission_complete=bool(state.mission_complete), n_reached=int(state.n_reached),
+        n_infeasible=int(state.n_infeasible), n_missed=int(state.n_missed),
+        last_event=int(state.last_event))

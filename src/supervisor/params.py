@@ -1,0 +1,274 @@
+"""Parameters of the waypoint supervisor (Algorithm I) and the waypoint-list parser.
+
+Everything here is SI with angles in radians. Degrees appear only in the data file
+(`supervisor/data/supervisor.toml`, entries with ``unit = "deg"``), converted on load.
+
+Waypoints are points in the local NED flat-earth frame (the paper's X_I north, Y_I east),
+relative to the home location, in metres. Altitude is held by the controller and is not
+part of a waypoint (the paper's guidance is two-dimensional, section III).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fmikit.errors import InputError
+
+__all__ = [
+    "DEFAULT_PARAM_FILE",
+    "G0",
+    "ON_MISSED_CHOICES",
+    "REACH_CHECK_CHOICES",
+    "SupervisorParamError",
+    "SupervisorParams",
+    "Waypoint",
+    "WaypointParseError",
+    "format_waypoints",
+    "load_params",
+    "min_turn_radius",
+    "parse_waypoints",
+]
+
+G0 = 9.80665
+"""Standard gravity [m/s^2]."""
+
+ON_MISSED_CHOICES = ("continue", "advance")
+REACH_CHECK_CHOICES = ("igc", "any")
+
+DEFAULT_PARAM_FILE = "supervisor.toml"
+
+
+class WaypointParseError(InputError):
+    """The waypoint text is malformed. Names the entry (1-based position) and its text."""
+
+    def __init__(self, reason: str, position: int | None = None, entry: str | None = None,
+                 source: str = "waypoints"):
+        self.reason = reason
+        self.position = position
+        self.entry = entry
+        self.source = source
+        where = f"{source}" if position is None else f"{source} entry {position} ({entry!r})"
+        super().__init__(
+            f"{where}: {reason}; expected 'north,east;north,east;...' in metres (NED)"
+        )
+
+
+class SupervisorParamError(InputError):
+    """A supervisor parameter (file key or FMU parameter) is unknown, missing or invalid."""
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A waypoint in the local NED frame.
+
+    north: position north of home [m] (the paper's x_f, X_I axis).
+    east:  position east of home [m] (the paper's y_f, Y_I axis).
+    """
+
+    north: float
+    east: float
+
+
+def _parse_number(text: str, what: str, position: int, entry: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise WaypointParseError(f"{what} {text.strip()!r} is not a number", position,
+                                 entry) from None
+    if not math.isfinite(value):
+        raise WaypointParseError(f"{what} {text.strip()!r} is not finite", position, entry)
+    return value
+
+
+def parse_waypoints(text: str, source: str = "waypoints") -> tuple[Waypoint, ...]:
+    """Parse ``"n1,e1;n2,e2;..."`` (metres, NED) into waypoints.
+
+    Whitespace around numbers is ignored and one trailing ``;`` is allowed. Raises
+    `WaypointParseError` (an `InputError`) naming the 1-based entry and its text for: an
+    empty list, an empty entry, an entry without exactly two comma-separated fields, a
+    non-numeric or non-finite number, and a waypoint equal to its predecessor (a zero-length
+    leg, for which the guidance geometry is undefined).
+    """
+    if not isinstance(text, str):
+        raise WaypointParseError(f"expected a string, got {type(text).__name__}", source=source)
+    body = text.strip()
+    if body.endswith(";"):
+        body = body[:-1]
+    if not body.strip():
+        raise WaypointParseError("the waypoint list is empty", source=source)
+    waypoints: list[Waypoint] = []
+    for position, raw in enumerate(body.split(";"), start=1):
+        entry = raw.strip()
+        if not entry:
+            raise WaypointParseError("empty entry", position, raw, source)
+        parts = entry.split(",")
+        if len(parts) != 2:
+            raise WaypointParseError(
+                f"needs exactly 2 comma-separated numbers (north,east), got {len(parts)}",
+                position, entry, source)
+        north = _parse_number(parts[0], "north", position, entry)
+        east = _parse_number(parts[1], "east", position, entry)
+        wp = Waypoint(north=north, east=east)
+        if waypoints and wp == waypoints[-1]:
+            raise WaypointParseError(
+                f"duplicates entry {position - 1} (zero-length leg)", position, entry, source)
+        waypoints.append(wp)
+    return tuple(waypoints)
+
+
+def format_waypoints(waypoints: tuple[Waypoint, ...]) -> str:
+    """Inverse of `parse_waypoints` (repr-exact floats)."""
+    return ";".join(f"{wp.north!r},{wp.east!r}" for wp in waypoints)
+
+
+def min_turn_radius(airspeed: float, phi_max: float, g: float = G0) -> float:
+    """Minimum level-turn radius R_min = Va^2 / (g tan phi_max) [m].
+
+    airspeed: Va [m/s]; phi_max: largest allowed bank angle [rad], 0 < phi_max < pi/2.
+    (Coordinated level turn: a_c = g tan phi, radius Va^2 / a_c.)
+    """
+    if not (airspeed > 0.0 and 0.0 < phi_max < 0.5 * np.pi):
+        raise SupervisorParamError(
+            f"min_turn_radius: need airspeed > 0 and 0 < phi_max < pi/2, got "
+            f"airspeed={airspeed}, phi_max={phi_max}")
+    return airspeed**2 / (g * math.tan(phi_max))
+
+
+@dataclass(frozen=True)
+class SupervisorParams:
+    """Parameters of Algorithm I.
+
+    waypoints:      the mission, in order (NED, m).
+    r_t:            reach threshold on the range r_a [m] (Algorithm I STEP III).
+    R_min:          minimum turn radius [m] used in the feasibility test, paper eq. (rcons4).
+    phi_r:          roll-hold bank magnitude [rad], 0 < phi_r (paper: 10 deg).
+    rho_switch:     |rho| above which the roll-hold mode is used [rad] (paper: 20 deg).
+    on_missed:      "continue" (paper: keep trying, only report) or "advance" (skip it).
+    reach_check:    "igc" (paper: r_a < r_t tested only in the IGC branch, STEP III) or
+                    "any" (tested first, in every mode).
+    missed_samples: consecutive increases of r_a after its minimum that declare a miss [-].
+    missed_margin:  r_a must also exceed its minimum by this much [m].
+    sample_period:  the supervisor's sample period [s] (FMU step; not used by the logic).
+    """
+
+    waypoints: tuple[Waypoint, ...]
+    r_t: float = 10.0
+    R_min: float = 8.0**2 / (G0 * math.tan(np.deg2rad(20.0)))
+    phi_r: float = float(np.deg2rad(10.0))
+    rho_switch: float = float(np.deg2rad(20.0))
+    on_missed: str = "continue"
+    reach_check: str = "igc"
+    missed_samples: int = 3
+    missed_margin: float = 2.0
+    sample_period: float = 0.02
+
+    def __post_init__(self):
+        if isinstance(self.waypoints, str):
+            object.__setattr__(self, "waypoints", parse_waypoints(self.waypoints))
+        else:
+            object.__setattr__(self, "waypoints", tuple(self.waypoints))
+        if not self.waypoints:
+            raise SupervisorParamError("waypoints: the waypoint list is empty")
+        for name in ("r_t", "R_min", "phi_r", "rho_switch", "missed_margin", "sample_period"):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise SupervisorParamError(f"{name}: must be a finite number, got {value!r}")
+        for name in ("r_t", "R_min", "phi_r", "sample_period"):
+            if getattr(self, name) <= 0.0:
+                raise SupervisorParamError(f"{name}: must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 < self.rho_switch < np.pi:
+            raise SupervisorParamError(f"rho_switch: must be in (0, pi) rad, got "
+                                       f"{self.rho_switch!r}")
+        if self.missed_margin < 0.0:
+            raise SupervisorParamError(f"missed_margin: must be >= 0, got {self.missed_margin!r}")
+        if isinstance(self.missed_samples, bool) or not isinstance(self.missed_samples, int) \
+                or self.missed_samples < 1:
+            raise SupervisorParamError(
+                f"missed_samples: must be an integer >= 1, got {self.missed_samples!r}")
+        if self.on_missed not in ON_MISSED_CHOICES:
+            raise SupervisorParamError(
+                f"on_missed: must be one of {ON_MISSED_CHOICES}, got {self.on_missed!r}")
+        if self.reach_check not in REACH_CHECK_CHOICES:
+            raise SupervisorParamError(
+                f"reach_check: must be one of {REACH_CHECK_CHOICES}, got {self.reach_check!r}")
+
+    @classmethod
+    def from_mapping(cls, mapping: dict[str, Any], source: str = "parameters"
+                     ) -> SupervisorParams:
+        """Build from a plain mapping, rejecting unknown keys (named with `source`)."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(mapping) - known)
+        if unknown:
+            raise SupervisorParamError(
+                f"{source}: unknown supervisor parameter(s) {unknown}; known: {sorted(known)}")
+        try:
+            return cls(**mapping)
+        except TypeError as exc:  # missing required key (waypoints)
+            raise SupervisorParamError(f"{source}: {exc}") from None
+
+
+_UNIT_SCALE = {"m": 1.0, "m/s": 1.0, "s": 1.0, "1": 1.0, "": 1.0, "rad": 1.0,
+               "deg": float(np.deg2rad(1.0))}
+_FILE_KEYS = ("waypoints", "r_t", "airspeed", "phi_max", "phi_r", "rho_switch", "on_missed",
+              "reach_check", "missed_samples", "missed_margin", "sample_period")
+
+
+def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorParams:
+    """Load `SupervisorParams` from a TOML file of ``{value, unit, source}`` tables.
+
+    path: file to read; None = the packaged `supervisor/data/supervisor.toml`.
+    overrides: `SupervisorParams` field values (SI, radians) applied after loading, e.g.
+    ``waypoints="0,100"`` or ``R_min=25.0``. R_min is derived from the file's ``airspeed``
+    and ``phi_max`` as Va^2/(g tan phi_max) unless overridden.
+    Unknown, missing or non-finite keys raise `SupervisorParamError` naming file and key.
+    """
+    if path is None:
+        text = resources.files("supervisor").joinpath("data", DEFAULT_PARAM_FILE).read_text()
+        source = f"supervisor/data/{DEFAULT_PARAM_FILE}"
+    else:
+        source = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise SupervisorParamError(f"{source}: cannot read ({exc.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SupervisorParamError(f"{source}: not valid TOML ({exc})") from None
+    unknown = sorted(set(raw) - set(_FILE_KEYS))
+    missing = [k for k in _FILE_KEYS if k not in raw]
+    if unknown:
+        raise SupervisorParamError(f"{source}: unknown key(s) {unknown}")
+    if missing:
+        raise SupervisorParamError(f"{source}: missing key(s) {missing}")
+    values: dict[str, Any] = {}
+    for key in _FILE_KEYS:
+        entry = raw[key]
+        if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
+            raise SupervisorParamError(f"{source}: key {key!r} must be a table with "
+                                       f"'value', 'unit' and 'source'")
+        value, unit = entry["value"], entry["unit"]
+        if isinstance(value, str):
+            values[key] = value
+            continue
+        if unit not in _UNIT_SCALE:
+            raise SupervisorParamError(f"{source}: key {key!r} has unknown unit {unit!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not math.isfinite(value):
+            raise SupervisorParamError(f"{source}: key {key!r} must be a finite number, "
+                                       f"got {value!r}")
+        values[key] = value if isinstance(value, int) and unit == "1" \
+            else float(value) * _UNIT_SCALE[unit]
+    airspeed = values.pop("airspeed")
+    phi_max = values.pop("phi_max")
+    values["R_min"] = min_turn_radius(airspeed, phi_max)
+    values["waypoints"] = parse_waypoints(values["waypoints"], f"{source}: waypoints")
+    values.update(overrides)
+    return SupervisorParams.from_mapping(values, source)
