@@ -23,6 +23,7 @@ from fmikit.errors import InputError
 
 __all__ = [
     "DEFAULT_PARAM_FILE",
+    "DEFAULT_WAYPOINTS",
     "G0",
     "ON_MISSED_CHOICES",
     "REACH_CHECK_CHOICES",
@@ -43,6 +44,10 @@ ON_MISSED_CHOICES = ("continue", "advance")
 REACH_CHECK_CHOICES = ("igc", "any")
 
 DEFAULT_PARAM_FILE = "supervisor.toml"
+
+DEFAULT_WAYPOINTS = "80,0;80,100;80,200;-20,200;-20,100;-20,0;80,0"
+"""The paper's 100 m x 200 m rectangle (section V; first waypoint (80,0)), flown clockwise
+through the corners and the mid-points of the long sides [m, NED]. Same as the data file."""
 
 
 class WaypointParseError(InputError):
@@ -76,14 +81,15 @@ class Waypoint:
     east: float
 
 
-def _parse_number(text: str, what: str, position: int, entry: str) -> float:
+def _parse_number(text: str, what: str, position: int, entry: str, source: str) -> float:
     try:
         value = float(text)
     except ValueError:
         raise WaypointParseError(f"{what} {text.strip()!r} is not a number", position,
-                                 entry) from None
+                                 entry, source) from None
     if not math.isfinite(value):
-        raise WaypointParseError(f"{what} {text.strip()!r} is not finite", position, entry)
+        raise WaypointParseError(f"{what} {text.strip()!r} is not finite", position, entry,
+                                 source)
     return value
 
 
@@ -113,8 +119,8 @@ def parse_waypoints(text: str, source: str = "waypoints") -> tuple[Waypoint, ...
             raise WaypointParseError(
                 f"needs exactly 2 comma-separated numbers (north,east), got {len(parts)}",
                 position, entry, source)
-        north = _parse_number(parts[0], "north", position, entry)
-        east = _parse_number(parts[1], "east", position, entry)
+        north = _parse_number(parts[0], "north", position, entry, source)
+        east = _parse_number(parts[1], "east", position, entry, source)
         wp = Waypoint(north=north, east=east)
         if waypoints and wp == waypoints[-1]:
             raise WaypointParseError(
@@ -230,7 +236,8 @@ def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorP
     Unknown, missing or non-finite keys raise `SupervisorParamError` naming file and key.
     """
     if path is None:
-        text = resources.files("supervisor").joinpath("data", DEFAULT_PARAM_FILE).read_text()
+        # __package__, not a literal: the FMU builder vendors this package under another name
+        text = resources.files(__package__).joinpath("data", DEFAULT_PARAM_FILE).read_text()
         source = f"supervisor/data/{DEFAULT_PARAM_FILE}"
     else:
         source = str(path)
