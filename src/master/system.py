@@ -1,0 +1,299 @@
+"""The co-simulation system as data: components, connections, stepping order, tick.
+
+A `System` is plain frozen data built from a scenario file (or by hand in a test);
+the engine (`master.engine`) only executes it. Time lives on an integer grid:
+
+* every component step is expressed as an integer number of nanoseconds
+  (`step_ns`), and rejected if it is not one to within 1e-6 ns;
+* the base tick is the gcd of those integers, ``tick_ns = gcd(step_ns...)``;
+* master time is ``t_k = k * tick_ns * 1e-9`` (never accumulated);
+* a component with step ``h`` is stepped at every tick ``k`` with
+  ``k % (h / tick) == 0``, over ``[t_k, t_k + h)``.
+
+Connection checks (`check_connections`) read each FMU's modelDescription and
+refuse a connection when a name does not exist, the causality is not
+output -> input, the types differ or the units differ.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from master.errors import ConnectionCheckError, FmuLoadError, SystemError_
+
+__all__ = [
+    "NS_PER_S",
+    "Variable",
+    "Interface",
+    "Component",
+    "Connection",
+    "System",
+    "read_interface",
+    "seconds_to_ns",
+    "check_connections",
+]
+
+log = logging.getLogger(__name__)
+
+NS_PER_S = 1_000_000_000  # [ns/s]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of an FMU, as read from its modelDescription."""
+
+    name: str
+    vr: int
+    type: str  # "Real" | "Integer" | "Boolean" | "String"
+    causality: str  # "input" | "output" | "parameter" | "local" | ...
+    variability: str
+    initial: str | None
+    unit: str | None
+    start: Any = None
+
+
+@dataclass(frozen=True)
+class Interface:
+    """What an FMU offers: its variables by name, and its DefaultExperiment step."""
+
+    path: Path
+    model_name: str
+    model_identifier: str
+    guid: str
+    variables: Mapping[str, Variable]
+    step: float | None  # DefaultExperiment stepSize [s], None if absent
+    md: Any = field(default=None, repr=False, compare=False)  # fmpy ModelDescription
+
+
+@dataclass(frozen=True)
+class Component:
+    """One FMU instance in the system.
+
+    role: unique name of the component in the system ("plant", "controller", ...).
+    fmu: path to the .fmu file.
+    parameters: start values by variable name (parameters, or inputs that are not
+        connected), applied in the phase fmpy's rules allow.
+    step: communication step [s]; must be an integer multiple of the system tick.
+    """
+
+    role: str
+    fmu: Path
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    step: float = 0.02
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "fmu", Path(self.fmu))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    @property
+    def step_ns(self) -> int:
+        return seconds_to_ns(self.step, f"component '{self.role}' step")
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``from_role.from_var -> to_role.to_var`` (an output feeding an input)."""
+
+    from_role: str
+    from_var: str
+    to_role: str
+    to_var: str
+
+    @classmethod
+    def parse(cls, source: str, target: str) -> Connection:
+        """Build from ``"plant.h"``, ``"controller.h"`` (the role is before the first dot)."""
+        try:
+            fr, fv = source.split(".", 1)
+            tr, tv = target.split(".", 1)
+        except ValueError:
+            raise ConnectionCheckError(
+                f"connection {source!r} -> {target!r}: expected 'role.variable' on both sides"
+            ) from None
+        return cls(fr, fv, tr, tv)
+
+    def __str__(self) -> str:
+        return f"{self.from_role}.{self.from_var} -> {self.to_role}.{self.to_var}"
+
+
+@dataclass(frozen=True)
+class System:
+    """Components, connections and the Gauss-Seidel stepping order.
+
+    order: roles in the order they are stepped within one tick; every component
+        appears exactly once. Each component reads the latest outputs of the others,
+        so a component later in the order sees outputs already advanced this tick.
+    """
+
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
+    order: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "components", tuple(self.components))
+        object.__setattr__(self, "connections", tuple(self.connections))
+        object.__setattr__(self, "order", tuple(self.order))
+        roles = [c.role for c in self.components]
+        dup = sorted({r for r in roles if roles.count(r) > 1})
+        if dup:
+            raise SystemError_(f"system: duplicate component role(s) {dup}")
+        if sorted(self.order) != sorted(roles):
+            raise SystemError_(
+                f"system: stepping order {list(self.order)} must list every component "
+                f"role exactly once (roles: {roles})"
+            )
+        for c in self.components:
+            _ = c.step_ns  # validates the step
+            if c.step <= 0:
+                raise SystemError_(f"component '{c.role}': step must be > 0 s, got {c.step}")
+
+    def component(self, role: str) -> Component:
+        for c in self.components:
+            if c.role == role:
+                return c
+        raise KeyError(role)
+
+    @property
+    def tick_ns(self) -> int:
+        """Base tick [ns] = gcd of all component steps in integer nanoseconds."""
+        return math.gcd(*(c.step_ns for c in self.components))
+
+    @property
+    def tick(self) -> float:
+        """Base tick [s]."""
+        return self.tick_ns / NS_PER_S
+
+    def period_ticks(self, role: str) -> int:
+        """How many base ticks one step of `role` spans."""
+        return self.component(role).step_ns // self.tick_ns
+
+    def n_ticks(self, duration: float) -> int:
+        """Number of base ticks in `duration` [s]; it must be a multiple of the tick."""
+        d_ns = seconds_to_ns(duration, "duration")
+        if d_ns % self.tick_ns:
+            raise SystemError_(
+                f"duration {duration} s is not an integer multiple of the base tick "
+                f"{self.tick} s"
+            )
+        return d_ns // self.tick_ns
+
+    def time(self, k: int) -> float:
+        """Master time [s] of tick k: k * tick, computed from integers."""
+        return k * self.tick_ns / NS_PER_S
+
+
+def seconds_to_ns(seconds: float, what: str) -> int:
+    """Seconds -> integer nanoseconds; refuse values that are not on the ns grid."""
+    if not isinstance(seconds, (int, float)) or not math.isfinite(seconds):
+        raise SystemError_(f"{what}: expected a finite number of seconds, got {seconds!r}")
+    ns = round(seconds * NS_PER_S)
+    if abs(seconds * NS_PER_S - ns) > max(1e-3, abs(ns) * 1e-12):  # float noise only
+        raise SystemError_(f"{what}: {seconds} s is not a whole number of nanoseconds")
+    return ns
+
+
+def read_interface(path: Path | str, validate: bool = True) -> Interface:
+    """Read an FMU's modelDescription into an `Interface`.
+
+    validate=True runs fmpy's XSD and semantic checks; a failure is an `FmuLoadError`
+    naming the file and the problems. Plain pythonfmu 0.7.0 FMUs fail it (no
+    InitialUnknowns); FMUs built on `fmikit.base` pass.
+    """
+    from fmpy import read_model_description
+    from fmpy.model_description import ValidationError
+
+    path = Path(path)
+    if not path.is_file():
+        raise FmuLoadError(f"{path}: FMU file not found")
+    try:
+        md = read_model_description(str(path), validate=validate)
+    except ValidationError as exc:
+        problems = "; ".join(str(p) for p in getattr(exc, "problems", [])) or str(exc)
+        raise FmuLoadError(f"{path}: modelDescription does not validate: {problems}") from None
+    except Exception as exc:  # zip or XML errors
+        raise FmuLoadError(f"{path}: cannot read modelDescription: {exc}") from None
+    if md.coSimulation is None:
+        raise FmuLoadError(f"{path}: not a co-simulation FMU")
+    variables = {
+        v.name: Variable(
+            name=v.name,
+            vr=int(v.valueReference),
+            type=v.type,
+            causality=v.causality,
+            variability=v.variability,
+            initial=v.initial,
+            unit=v.unit if v.unit is not None else (
+                v.declaredType.unit if v.declaredType is not None else None
+            ),
+            start=v.start,
+        )
+        for v in md.modelVariables
+    }
+    step = None
+    if md.defaultExperiment is not None and md.defaultExperiment.stepSize is not None:
+        step = float(md.defaultExperiment.stepSize)
+    return Interface(
+        path=path,
+        model_name=md.modelName,
+        model_identifier=md.coSimulation.modelIdentifier,
+        guid=md.guid,
+        variables=MappingProxyType(variables),
+        step=step,
+        md=md,
+    )
+
+
+def check_connections(system: System, interfaces: Mapping[str, Interface]) -> None:
+    """Refuse connections that cannot work; raise `ConnectionCheckError` on the first.
+
+    Checks: both roles exist, both variable names exist, the source is an output and
+    the target an input, types are equal, units are equal (None == None), and no
+    input is fed twice.
+    """
+    fed: dict[tuple[str, str], Connection] = {}
+    for con in system.connections:
+        for role, var, side in ((con.from_role, con.from_var, "source"),
+                                (con.to_role, con.to_var, "target")):
+            if role not in interfaces:
+                raise ConnectionCheckError(
+                    f"connection {con}: {side} component '{role}' is not in the system"
+                )
+            if var not in interfaces[role].variables:
+                raise ConnectionCheckError(
+                    f"connection {con}: {interfaces[role].path.name} ({role}) has no "
+                    f"variable '{var}'"
+                )
+        src = interfaces[con.from_role].variables[con.from_var]
+        dst = interfaces[con.to_role].variables[con.to_var]
+        if src.causality != "output":
+            raise ConnectionCheckError(
+                f"connection {con}: source '{con.from_role}.{src.name}' has causality "
+                f"'{src.causality}', expected 'output'"
+            )
+        if dst.causality != "input":
+            raise ConnectionCheckError(
+                f"connection {con}: target '{con.to_role}.{dst.name}' has causality "
+                f"'{dst.causality}', expected 'input'"
+            )
+        if src.type != dst.type:
+            raise ConnectionCheckError(
+                f"connection {con}: types differ ({src.type} -> {dst.type})"
+            )
+        if src.unit != dst.unit:
+            raise ConnectionCheckError(
+                f"connection {con}: units differ ({src.unit or 'no unit'} -> "
+                f"{dst.unit or 'no unit'})"
+            )
+        if src.type == "String":
+            raise ConnectionCheckError(f"connection {con}: String connections are not supported")
+        key = (con.to_role, con.to_var)
+        if key in fed:
+            raise ConnectionCheckError(
+                f"connection {con}: input '{con.to_role}.{con.to_var}' is already fed by "
+                f"{fed[key]}"
+            )
+        fed[key] = con

@@ -1,0 +1,42 @@
+"""Toy counter for the master tests: counts its doStep calls.
+
+Outputs count (Integer), t_seen [s] (currentCommunicationPoint of the last step),
+h_seen [s] (its step size), done (Boolean: count >= limit).
+"""
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+
+
+class ToyCounter(Fmi2Slave):
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
+    UNITS = {"t_seen": "s", "h_seen": "s"}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.count = 0
+        self.limit = 1000000
+        self.t_seen = -1.0
+        self.h_seen = 0.0
+        self.done = False
+        self.register_variable(Integer("limit", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.tunable))
+        self.register_variable(Integer("count", causality=Fmi2Causality.output))
+        self.register_variable(Real("t_seen", causality=Fmi2Causality.output))
+        self.register_variable(Real("h_seen", causality=Fmi2Causality.output))
+        self.register_variable(Boolean("done", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.count += 1
+        self.t_seen = current_time
+        self.h_seen = step_size
+        self.done = self.count >= self.limit
+        return True
+
+    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
+        root = super().to_xml(model_options)
+        for sv in root.iter("ScalarVariable"):
+            real = sv.find("Real")
+            if real is not None and sv.get("name") in self.UNITS:
+                real.set("unit", self.UNITS[sv.get("name")])
+        return root

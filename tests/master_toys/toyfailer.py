@@ -1,0 +1,36 @@
+"""Toy component that fails: from t >= fail_time its doStep logs an error and returns
+False (pythonfmu turns that into fmi2Discard). Output y [m] = time of the last step.
+"""
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.default_experiment import DefaultExperiment
+
+
+class ToyFailer(Fmi2Slave):
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.1)
+    UNITS = {"y": "m", "fail_time": "s"}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.fail_time = 0.5
+        self.register_variable(Real("fail_time", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.tunable))
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        if current_time >= self.fail_time - 1e-12:
+            self.log(f"toy failure: rotor fell off at t={current_time:g} s",
+                     Fmi2Status.error)
+            return False
+        self.y = current_time + step_size
+        return True
+
+    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
+        root = super().to_xml(model_options)
+        for sv in root.iter("ScalarVariable"):
+            real = sv.find("Real")
+            if real is not None and sv.get("name") in self.UNITS:
+                real.set("unit", self.UNITS[sv.get("name")])
+        return root
