@@ -32,8 +32,8 @@ Algorithm I (section IV-B), evaluated once per sample in `update`:
            else: waypoint infeasible -> STEP IV;
   STEP III if r_a < r_t: waypoint reached -> STEP IV;
   STEP IV  switch to the next waypoint (after the last one: mission complete).
-Additions (reported, not in the paper): a missed-waypoint detector (closest approach passed
-with r_a > r_t), with `on_missed = "continue"` (paper: keep trying) or `"advance"`; and
+Additions (reported, not in the paper): a missed-waypoint detector (closest approach passed,
+normally with r_a > r_t, without the waypoint being registered), with `on_missed = "continue"` (paper: keep trying) or `"advance"`; and
 `reach_check = "any"` to test r_a < r_t before STEP II in every mode (default "igc": paper).
 
 Signatures follow python-control: `update(t, x, u, params) -> x_next`,
@@ -273,7 +273,9 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
         geo = guidance_geometry(u.gps_north, u.gps_east, u.psi,
                                 params.waypoints[s["waypoint_index"]])
         r_a = geo.range
-        # Missed-waypoint tracker: r_a passed a minimum (> r_t) and keeps increasing.
+        # Missed-waypoint tracker: r_a passed a minimum without the waypoint being
+        # registered and keeps increasing. Usually that minimum is > r_t (a fly-by); with
+        # reach_check="igc" it can also be < r_t if the pass happened in roll-hold mode.
         if r_a < s["range_min"]:
             s["range_min"] = r_a
             s["n_increase"] = 0
@@ -283,7 +285,6 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
             s["n_increase"] = 0
         s["range_prev"] = r_a
         if (s["armed"] and s["n_increase"] >= params.missed_samples
-                and s["range_min"] >= params.r_t
                 and r_a - s["range_min"] >= params.missed_margin):
             _event(s, Event.MISSED, t)
             s.update(range_min=r_a, n_increase=0, armed=False)

@@ -251,10 +251,9 @@ def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorP
         raise SupervisorParamError(f"{source}: not valid TOML ({exc})") from None
     unknown = sorted(set(raw) - set(_FILE_KEYS))
     missing = [k for k in _FILE_KEYS if k not in raw]
-    if unknown:
-        raise SupervisorParamError(f"{source}: unknown key(s) {unknown}")
-    if missing:
-        raise SupervisorParamError(f"{source}: missing key(s) {missing}")
+    if unknown or missing:
+        raise SupervisorParamError(f"{source}: unknown key(s) {unknown}, missing key(s) "
+                                   f"{missing}; expected exactly {list(_FILE_KEYS)}")
     values: dict[str, Any] = {}
     for key in _FILE_KEYS:
         entry = raw[key]

@@ -1,0 +1,131 @@
+"""Waypoint parser and parameter loading (supervisor.params).
+
+References: docs/develop.md "Rules" (InputError subclasses naming file/key/value, unknown
+and non-finite keys rejected); R_min = Va^2 / (g tan phi_max) (coordinated level turn) with
+the paper's Va = 8 m/s (Table I).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from fmikit.errors import InputError
+from supervisor.params import (
+    DEFAULT_WAYPOINTS,
+    SupervisorParamError,
+    SupervisorParams,
+    Waypoint,
+    WaypointParseError,
+    format_waypoints,
+    load_params,
+    min_turn_radius,
+    parse_waypoints,
+)
+
+
+def test_parse_waypoints_ok_with_whitespace_and_trailing_separator():
+    wps = parse_waypoints(" 80, 0 ; 80,100.5;-20 ,-1e2; ")
+    assert wps == (Waypoint(80.0, 0.0), Waypoint(80.0, 100.5), Waypoint(-20.0, -100.0))
+    assert parse_waypoints(format_waypoints(wps)) == wps
+
+
+@pytest.mark.parametrize("text, position, fragment", [
+    ("", None, "empty"),
+    ("  ;", None, "empty"),
+    ("1,2;;3,4", 2, "empty entry"),
+    ("1,2,3", 1, "exactly 2"),
+    ("1,2;7", 2, "exactly 2"),
+    ("1,2;a,4", 2, "north 'a' is not a number"),
+    ("1,2;3,b", 2, "east 'b' is not a number"),
+    ("1,nan", 1, "not finite"),
+    ("1,2;inf,0", 2, "not finite"),
+    ("1,2;3,4;3,4", 3, "duplicates entry 2"),
+])
+def test_parse_waypoints_errors_name_entry(text, position, fragment):
+    with pytest.raises(WaypointParseError) as info:
+        parse_waypoints(text)
+    err = info.value
+    assert isinstance(err, InputError)
+    assert err.position == position
+    assert fragment in str(err)
+    if position is not None:
+        assert f"entry {position}" in str(err)
+        assert repr(err.entry) in str(err)
+
+
+def test_non_string_waypoints_rejected():
+    with pytest.raises(WaypointParseError):
+        parse_waypoints(None)
+
+
+def test_min_turn_radius_numbers():
+    # Va = 8 m/s (paper Table I), phi_max = 20 deg -> 64 / (9.80665 * 0.36397) = 17.93 m
+    assert min_turn_radius(8.0, np.deg2rad(20.0)) == pytest.approx(17.9305, abs=1e-4)
+    # stall bound at 8 m/s with V_stall = 6 m/s: n = (8/6)^2, phi = acos(1/n) = 55.77 deg
+    phi_stall = math.acos((6.0 / 8.0) ** 2)
+    assert np.rad2deg(phi_stall) == pytest.approx(55.77, abs=0.01)
+    assert min_turn_radius(8.0, phi_stall) == pytest.approx(4.44, abs=0.01)
+    with pytest.raises(SupervisorParamError):
+        min_turn_radius(8.0, np.deg2rad(90.0))
+
+
+def test_load_params_default_file_matches_dataclass_defaults():
+    p = load_params()
+    d = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
+    assert p == d
+    assert len(p.waypoints) == 7 and p.waypoints[0] == Waypoint(80.0, 0.0)
+    assert p.phi_r == pytest.approx(np.deg2rad(10.0)) and p.rho_switch == pytest.approx(
+        np.deg2rad(20.0))
+
+
+def test_load_params_overrides():
+    p = load_params(R_min=25.0, waypoints="0,100")
+    assert p.R_min == 25.0 and p.waypoints == (Waypoint(0.0, 100.0),)
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "sup.toml"
+    path.write_text(text)
+    return path
+
+
+def _default_text():
+    from importlib import resources
+    return resources.files("supervisor").joinpath("data", "supervisor.toml").read_text()
+
+
+def test_load_params_rejects_unknown_missing_nonfinite(tmp_path):
+    base = _default_text()
+    with pytest.raises(SupervisorParamError, match=r"unknown key\(s\) \['bogus'\]"):
+        load_params(_write(tmp_path, base + '\n[bogus]\nvalue = 1.0\nunit = "m"\n'))
+    missing = base.replace("[r_t]", "[r_t_renamed]")
+    with pytest.raises(SupervisorParamError, match="missing key.*r_t"):
+        load_params(_write(tmp_path, missing))
+    nonfinite = base.replace("value = 10.0\nunit = \"m\"", "value = nan\nunit = \"m\"")
+    with pytest.raises(SupervisorParamError, match="r_t.*finite"):
+        load_params(_write(tmp_path, nonfinite))
+    bad_wp = base.replace('"80,0;80,100;', '"80,0;80,x;')
+    with pytest.raises(WaypointParseError, match="entry 2"):
+        load_params(_write(tmp_path, bad_wp))
+    with pytest.raises(SupervisorParamError, match="cannot read"):
+        load_params(tmp_path / "nope.toml")
+
+
+def test_dataclass_rejects_unknown_and_bad_values():
+    with pytest.raises(SupervisorParamError, match="unknown.*R_mn"):
+        SupervisorParams.from_mapping({"waypoints": "1,1", "R_mn": 3.0}, "test")
+    with pytest.raises(SupervisorParamError, match="waypoints"):
+        SupervisorParams.from_mapping({"r_t": 3.0}, "test")
+    for kw in ({"r_t": -1.0}, {"R_min": math.inf}, {"on_missed": "loop"},
+               {"reach_check": "sometimes"}, {"missed_samples": 0}, {"rho_switch": 4.0},
+               {"phi_r": 0.0}):
+        with pytest.raises(SupervisorParamError):
+            SupervisorParams(waypoints="1,1", **kw)
+    with pytest.raises(dataclass_frozen_error()):
+        SupervisorParams(waypoints="1,1").r_t = 3.0
+
+
+def dataclass_frozen_error():
+    from dataclasses import FrozenInstanceError
+    return FrozenInstanceError
