@@ -12,8 +12,14 @@ import math
 import numpy as np
 import pytest
 
-from supervisor.algorithm import Mode, SupervisorInputs, initial_state, output, pn_acceleration, \
-    update
+from supervisor.algorithm import (
+    Mode,
+    SupervisorInputs,
+    initial_state,
+    output,
+    pn_acceleration,
+    update,
+)
 from supervisor.params import G0, load_params
 
 VA = 8.0                      # [m/s] paper Table I

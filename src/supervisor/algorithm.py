@@ -32,9 +32,10 @@ Algorithm I (section IV-B), evaluated once per sample in `update`:
            else: waypoint infeasible -> STEP IV;
   STEP III if r_a < r_t: waypoint reached -> STEP IV;
   STEP IV  switch to the next waypoint (after the last one: mission complete).
-Additions (reported, not in the paper): a missed-waypoint detector (closest approach passed,
-normally with r_a > r_t, without the waypoint being registered), with `on_missed = "continue"` (paper: keep trying) or `"advance"`; and
-`reach_check = "any"` to test r_a < r_t before STEP II in every mode (default "igc": paper).
+Additions (reported, not in the paper): a missed-waypoint detector (closest approach
+passed, normally with r_a > r_t, without the waypoint being registered), with
+`on_missed = "continue"` (paper: keep trying) or `"advance"`; and `reach_check = "any"`
+to test r_a < r_t before STEP II in every mode (default "igc": the paper's STEP III).
 
 Signatures follow python-control: `update(t, x, u, params) -> x_next`,
 `output(t, x, u, params) -> y`.
