@@ -156,9 +156,14 @@ class _StepFailure(Exception):
         self.role, self.what, self.status = role, what, status
 
 
-def prepare(system: System, validate: bool = True) -> dict[str, Interface]:
-    """Read every FMU's interface and check the connections (raises InputError)."""
-    interfaces = {c.role: read_interface(c.fmu, validate=validate) for c in system.components}
+def prepare(system: System, validate: bool = True,
+            interfaces: Mapping[str, Interface] | None = None) -> dict[str, Interface]:
+    """Read every FMU's interface (unless given), check the connections and the start
+    values (raises an InputError subclass naming the component and variable)."""
+    if interfaces is None:
+        interfaces = {c.role: read_interface(c.fmu, validate=validate)
+                      for c in system.components}
+    interfaces = dict(interfaces)
     check_connections(system, interfaces)
     for c in system.components:
         itf = interfaces[c.role]

@@ -1,0 +1,212 @@
+"""Results of a mission run: summary (waypoint statuses, metrics), CSV, atomic writing.
+
+Output folder (written into a temporary sibling folder and renamed at the end, so a
+folder named like the target is always a finished write)::
+
+    timeseries.csv   time [s] and every recorded output, header "role.var [unit]"
+    summary.json     the schema below; status "complete" | "failed" | "incomplete"
+    *.png            plots (master.plots), titles marked when the run did not complete
+
+A run that failed still gets its folder, with the rows computed so far, status
+"failed" or "incomplete" and the reason, never a summary that reads as complete.
+
+summary.json::
+
+    {"scenario", "status", "reason", "sim_time_s", "wall_time_s",
+     "waypoints": [{"index", "north", "east", "status", "time_s", "closest_approach_m"}],
+     "metrics": {"elevator_min_deg", "elevator_max_deg", "rudder_min_deg",
+                 "rudder_max_deg", "thrust_max_n", "airspeed_min", "airspeed_max",
+                 "altitude_min", "altitude_max", "cross_track_rms_m", "roll_hold_time_s",
+                 "saturation_fraction": {"elevator", "rudder", "thrust"}}}
+
+Waypoint statuses come from the supervisor's event outputs: every increment of
+n_reached / n_infeasible / n_missed is one event for the waypoint that was active
+(waypoint_index) on the row before it; the event time is the row's time.
+closest_approach_m is the minimum true-position distance (plant north/east) while
+the waypoint was active (the whole run for a waypoint never activated).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from master.engine import RunResult
+
+__all__ = ["waypoint_statuses", "metrics", "mission_status", "summarize", "write_csv",
+           "write_results"]
+
+log = logging.getLogger(__name__)
+
+_EVENTS = (("n_reached", "reached"), ("n_infeasible", "infeasible"), ("n_missed", "missed"))
+
+
+def _sig(result: RunResult, name: str) -> np.ndarray | None:
+    return result.signal(name) if result.has(name) and len(result.time) else None
+
+
+def _num(x: float) -> float | None:
+    """JSON-safe float: NaN/inf -> None."""
+    return float(x) if x is not None and math.isfinite(float(x)) else None
+
+
+def waypoint_statuses(result: RunResult,
+                      waypoints: Sequence[tuple[float, float]]) -> list[dict[str, Any]]:
+    t = result.time
+    n = len(waypoints)
+    out = [{"index": i, "north": float(wn), "east": float(we), "status": "pending",
+            "time_s": None, "closest_approach_m": None} for i, (wn, we) in enumerate(waypoints)]
+    idx = _sig(result, "supervisor.waypoint_index")
+    north, east = _sig(result, "plant.north"), _sig(result, "plant.east")
+    counters = [(_sig(result, "supervisor." + c), label) for c, label in _EVENTS]
+    if idx is not None and all(c is not None for c, _ in counters):
+        idx_i = idx.astype(int)
+        for k in range(1, len(t)):
+            nxt = int(idx_i[k - 1])
+            for c, label in counters:
+                for _ in range(int(c[k] - c[k - 1])):
+                    if 0 <= nxt < n and out[nxt]["status"] == "pending":
+                        out[nxt]["status"] = label
+                        out[nxt]["time_s"] = float(t[k])
+                    nxt += 1
+    if north is not None and east is not None:
+        for i, (wn, we) in enumerate(waypoints):
+            d = np.hypot(north - wn, east - we)
+            mask = None
+            if idx is not None:
+                mask = idx.astype(int) == i
+                ev = out[i]["time_s"]
+                if ev is not None:
+                    mask |= t == ev
+            sel = d[mask] if mask is not None and mask.any() else d
+            out[i]["closest_approach_m"] = _num(np.nanmin(sel)) if len(sel) else None
+    return out
+
+
+def _cross_track_rms(result: RunResult, waypoints) -> float:
+    north, east = _sig(result, "plant.north"), _sig(result, "plant.east")
+    idx = _sig(result, "supervisor.waypoint_index")
+    if north is None or east is None or idx is None or not len(waypoints):
+        return math.nan
+    wp = np.asarray(waypoints, dtype=float)
+    i = np.clip(idx.astype(int), 0, len(wp) - 1)
+    start = np.array([north[0], east[0]])
+    a = np.where((i > 0)[:, None], wp[np.maximum(i - 1, 0)], start)  # segment start
+    b = wp[i]  # segment end (active waypoint)
+    p = np.column_stack([north, east])
+    ab = b - a
+    length = np.hypot(ab[:, 0], ab[:, 1])
+    cross = np.abs(ab[:, 0] * (p[:, 1] - a[:, 1]) - ab[:, 1] * (p[:, 0] - a[:, 0]))
+    dist = np.where(length > 1e-9, cross / np.maximum(length, 1e-9),
+                    np.hypot(*(p - b).T))
+    return float(np.sqrt(np.nanmean(dist ** 2)))
+
+
+def metrics(result: RunResult, waypoints) -> dict[str, Any]:
+    def ext(name, fn, scale=1.0):
+        s = _sig(result, name)
+        return _num(fn(s) * scale) if s is not None and len(s) else None
+
+    deg = 180.0 / math.pi
+    mode = _sig(result, "supervisor.mode")
+    t = result.time
+    roll_hold = None
+    if mode is not None and len(t) > 1:
+        roll_hold = float(np.sum((mode[:-1] == 1) * np.diff(t)))
+    sat = {}
+    for name in ("elevator", "rudder", "thrust"):
+        s = _sig(result, f"plant.sat_time_{name}")
+        sat[name] = (_num(s[-1] / result.sim_time_s)
+                     if s is not None and result.sim_time_s > 0 else None)
+    return {
+        "elevator_min_deg": ext("plant.elevator", np.nanmin, deg),
+        "elevator_max_deg": ext("plant.elevator", np.nanmax, deg),
+        "rudder_min_deg": ext("plant.rudder", np.nanmin, deg),
+        "rudder_max_deg": ext("plant.rudder", np.nanmax, deg),
+        "thrust_max_n": ext("plant.thrust", np.nanmax),
+        "airspeed_min": ext("plant.airspeed", np.nanmin),
+        "airspeed_max": ext("plant.airspeed", np.nanmax),
+        "altitude_min": ext("plant.h", np.nanmin),
+        "altitude_max": ext("plant.h", np.nanmax),
+        "cross_track_rms_m": _num(_cross_track_rms(result, waypoints)),
+        "roll_hold_time_s": roll_hold,
+        "saturation_fraction": sat,
+    }
+
+
+def mission_status(result: RunResult, wps: list[dict]) -> tuple[str, str]:
+    """Mission-level status and reason from the run and the waypoint statuses."""
+    if result.status != "complete":
+        return result.status, result.reason
+    missed = [w["index"] for w in wps if w["status"] == "missed"]
+    pending = [w["index"] for w in wps if w["status"] == "pending"]
+    if missed:
+        return "failed", (f"waypoint(s) {missed} missed; {result.reason}")
+    if pending:
+        return "incomplete", (f"{result.reason} with {len(pending)} waypoint(s) pending "
+                              f"{pending}")
+    return "complete", result.reason
+
+
+def summarize(result: RunResult, scenario_name: str,
+              waypoints: Sequence[tuple[float, float]]) -> dict[str, Any]:
+    wps = waypoint_statuses(result, waypoints)
+    status, reason = mission_status(result, wps)
+    return {
+        "scenario": scenario_name,
+        "status": status,
+        "reason": reason,
+        "sim_time_s": float(result.sim_time_s),
+        "wall_time_s": float(result.wall_time_s),
+        "waypoints": wps,
+        "metrics": metrics(result, waypoints),
+    }
+
+
+def write_csv(path: Path, result: RunResult) -> None:
+    header = ["time [s]"] + [f"{c} [{u or '-'}]" for c, u in zip(result.columns, result.units)]
+    data = np.column_stack([result.time, result.data]) if len(result.time) else np.zeros(
+        (0, len(header)))
+    with open(path, "w", newline="") as f:
+        f.write(",".join(header) + "\n")
+        np.savetxt(f, data, delimiter=",", fmt="%.12g")
+
+
+def write_results(out_dir: Path, result: RunResult, summary: dict[str, Any],
+                  plots: bool = True, waypoints=(), r_t: float | None = None) -> Path:
+    """Write the folder atomically: temp sibling folder, then rename over `out_dir`."""
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    try:
+        write_csv(tmp / "timeseries.csv", result)
+        if plots and len(result.time):
+            try:
+                from master.plots import make_plots
+
+                make_plots(tmp, result, summary, waypoints, r_t)
+            except Exception as exc:  # plots are a view; never lose the data for them
+                log.warning("plots failed: %s", exc)
+        # summary last: a folder with a summary.json has all its files
+        with open(tmp / "summary.json", "w") as f:
+            json.dump(summary, f, indent=2, allow_nan=False)
+            f.write("\n")
+        old = None
+        if out_dir.exists():
+            old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
+            os.replace(out_dir, old)
+        os.replace(tmp, out_dir)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir

@@ -1,0 +1,365 @@
+"""Scenario files (TOML) -> a validated, frozen `Scenario` -> a runnable `System`.
+
+The format is described in scenarios/README.md. Everything is checked before
+anything runs: unknown keys, missing keys, wrong types, non-finite numbers, the
+waypoint list, the FMU files and whether each FMU fits its role. Every problem
+is a `ScenarioError` with one line naming the file and the key, e.g.::
+
+    scenarios/x.toml: key 'supervisor.waypoints[2]': expected [north, east] numbers, got 'a'
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from fmikit.errors import InputError
+from master.engine import RunOptions, Threshold
+from master.errors import InterfaceMismatchError, ScenarioError
+from master.roles import DEFAULT_CONNECTIONS, DEFAULT_ORDER, ROLES, check_role
+from master.system import Component, Connection, Interface, System, read_interface
+
+__all__ = [
+    "ComponentSpec",
+    "StopSpec",
+    "OutputSpec",
+    "Scenario",
+    "load_scenario",
+    "build_system",
+    "waypoints_to_string",
+]
+
+_TOP_KEYS = {"name", "description", "duration", "h_ref", "stop", "plant", "controller",
+             "supervisor", "system", "output"}
+_STOP_KEYS = {"stall_speed", "stall_time", "min_altitude", "check_finite"}
+_COMPONENT_KEYS = {"fmu", "step", "parameters"}
+_ROLE_EXTRA = {"supervisor": {"waypoints", "r_t"}, "controller": {"gain_file"}, "plant": set()}
+_SYSTEM_KEYS = {"order", "connections", "validate"}
+_OUTPUT_KEYS = {"dir", "plots"}
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    role: str
+    fmu: Path  # resolved, exists
+    fmu_key: str  # the scenario key it came from, for messages
+    step: float | None
+    parameters: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class StopSpec:
+    stall_speed: float = 6.0  # [m/s] paper table 1
+    stall_time: float = 2.0  # [s]
+    min_altitude: float = 0.0  # [m] ground contact when h <= this
+    check_finite: bool = True
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    dir: Path | None = None
+    plots: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: Path
+    name: str
+    description: str
+    duration: float  # [s]
+    h_ref: float  # [m]
+    stop: StopSpec
+    components: tuple[ComponentSpec, ...]
+    waypoints: tuple[tuple[float, float], ...]  # (north, east) [m]
+    r_t: float | None  # [m]
+    order: tuple[str, ...]
+    connections: tuple[Connection, ...]
+    validate: bool
+    output: OutputSpec
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def component(self, role: str) -> ComponentSpec:
+        return next(c for c in self.components if c.role == role)
+
+
+class _Ctx:
+    def __init__(self, path: Path):
+        self.path = path
+
+    def err(self, key: str, what: str) -> ScenarioError:
+        return ScenarioError(f"{self.path}: key '{key}': {what}")
+
+    def table(self, data: Any, key: str, allowed: set[str]) -> dict:
+        if not isinstance(data, dict):
+            raise self.err(key, f"expected a table, got {_show(data)}")
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            full = f"{key}.{unknown[0]}" if key else unknown[0]
+            raise self.err(full, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        return data
+
+    def number(self, data: dict, key: str, full: str, default: Any = ..., positive=False,
+               nonneg=False) -> float:
+        if key not in data:
+            if default is ...:
+                raise self.err(full, "missing")
+            return default
+        v = data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.err(full, f"expected a number, got {_show(v)}")
+        if not math.isfinite(v):
+            raise self.err(full, f"expected a finite number, got {v}")
+        if positive and v <= 0:
+            raise self.err(full, f"expected a number > 0, got {v}")
+        if nonneg and v < 0:
+            raise self.err(full, f"expected a number >= 0, got {v}")
+        return float(v)
+
+    def string(self, data: dict, key: str, full: str, default: Any = ...) -> str:
+        if key not in data:
+            if default is ...:
+                raise self.err(full, "missing")
+            return default
+        v = data[key]
+        if not isinstance(v, str):
+            raise self.err(full, f"expected a string, got {_show(v)}")
+        return v
+
+    def boolean(self, data: dict, key: str, full: str, default: bool) -> bool:
+        v = data.get(key, default)
+        if not isinstance(v, bool):
+            raise self.err(full, f"expected true or false, got {_show(v)}")
+        return v
+
+
+def _show(v: Any) -> str:
+    return repr(v) if not isinstance(v, (dict, list)) else type(v).__name__ + " " + repr(v)[:40]
+
+
+def repo_root(start: Path) -> Path:
+    """The nearest ancestor of `start` holding pyproject.toml (else the cwd)."""
+    for p in [start, *start.parents]:
+        if (p / "pyproject.toml").is_file():
+            return p
+    return Path.cwd()
+
+
+def _resolve_file(ctx: _Ctx, value: str, key: str, what: str) -> Path:
+    p = Path(value)
+    base = ctx.path.parent
+    candidates = [p] if p.is_absolute() else [base / p, repo_root(base.resolve()) / p,
+                                               Path.cwd() / p]
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    looked = ", ".join(dict.fromkeys(str(c) for c in candidates))
+    hint = " (build the FMUs: python build_fmus.py --out fmus)" if what == "FMU" else ""
+    raise ctx.err(key, f"{what} file '{value}' not found (looked in {looked}){hint}")
+
+
+def waypoints_to_string(waypoints) -> str:
+    """[(n, e), ...] -> "n1,e1;n2,e2" (the supervisor's `waypoints` parameter), repr-exact."""
+    return ";".join(f"{float(n)!r},{float(e)!r}" for n, e in waypoints)
+
+
+def load_scenario(path: Path | str, check_fmus: bool = True) -> Scenario:
+    """Read and validate a scenario file (structure, values, FMU files).
+
+    check_fmus=False skips the FMU file look-up (used to test the format alone).
+    """
+    path = Path(path)
+    ctx = _Ctx(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found")
+    try:
+        with open(path, "rb") as f:
+            raw = tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    ctx.table(raw, "", _TOP_KEYS)
+    name = ctx.string(raw, "name", "name")
+    if not name or "/" in name or "\\" in name or name.startswith("."):
+        raise ctx.err("name", f"expected a plain, non-empty name, got {name!r}")
+    description = ctx.string(raw, "description", "description", "")
+    duration = ctx.number(raw, "duration", "duration", positive=True)
+    h_ref = ctx.number(raw, "h_ref", "h_ref", 20.0)
+
+    st = ctx.table(raw.get("stop", {}), "stop", _STOP_KEYS)
+    stop = StopSpec(
+        stall_speed=ctx.number(st, "stall_speed", "stop.stall_speed", 6.0, nonneg=True),
+        stall_time=ctx.number(st, "stall_time", "stop.stall_time", 2.0, nonneg=True),
+        min_altitude=ctx.number(st, "min_altitude", "stop.min_altitude", 0.0),
+        check_finite=ctx.boolean(st, "check_finite", "stop.check_finite", True),
+    )
+
+    components = []
+    waypoints: tuple[tuple[float, float], ...] = ()
+    r_t = None
+    for role, spec in ROLES.items():
+        data = ctx.table(raw.get(role, {}), role, _COMPONENT_KEYS | _ROLE_EXTRA[role])
+        fmu_key = f"{role}.fmu"
+        fmu_value = ctx.string(data, "fmu", fmu_key, f"fmus/{spec.fmu_name}.fmu")
+        fmu = _resolve_file(ctx, fmu_value, fmu_key, "FMU") if check_fmus else Path(fmu_value)
+        step = ctx.number(data, "step", f"{role}.step", None, positive=True)
+        params = dict(ctx.table(data.get("parameters", {}), f"{role}.parameters",
+                                set(data.get("parameters", {})) if isinstance(
+                                    data.get("parameters", {}), dict) else set()))
+        for k, v in params.items():
+            full = f"{role}.parameters.{k}"
+            if isinstance(v, bool) or isinstance(v, str):
+                continue
+            if isinstance(v, (int, float)):
+                if not math.isfinite(v):
+                    raise ctx.err(full, f"expected a finite number, got {v}")
+                continue
+            raise ctx.err(full, f"expected a number, true/false or a string, got {_show(v)}")
+        if role == "supervisor":
+            waypoints = _waypoints(ctx, data)
+            params["waypoints"] = waypoints_to_string(waypoints)
+            if "r_t" in data:
+                r_t = ctx.number(data, "r_t", "supervisor.r_t", positive=True)
+                params["r_t"] = r_t
+        if role == "controller":
+            params["h_ref"] = h_ref
+            if "gain_file" in data:
+                gf = ctx.string(data, "gain_file", "controller.gain_file")
+                params["gain_file"] = (
+                    str(_resolve_file(ctx, gf, "controller.gain_file", "gain")) if gf else "")
+        for k in ("waypoints", "r_t", "gain_file", "h_ref"):
+            if k in data.get("parameters", {}):
+                where = "h_ref" if k == "h_ref" else f"{role}.{k}"
+                raise ctx.err(f"{role}.parameters.{k}", f"set it as '{where}' instead")
+        components.append(ComponentSpec(role, fmu, fmu_key, step, MappingProxyType(params)))
+
+    sy = ctx.table(raw.get("system", {}), "system", _SYSTEM_KEYS)
+    order = tuple(DEFAULT_ORDER)
+    if "order" in sy:
+        o = sy["order"]
+        if not isinstance(o, list) or sorted(map(str, o)) != sorted(ROLES) or not all(
+                isinstance(x, str) for x in o):
+            raise ctx.err("system.order", f"expected a list of the roles {sorted(ROLES)} "
+                          f"each once, got {_show(o)}")
+        order = tuple(o)
+    connections = DEFAULT_CONNECTIONS
+    if "connections" in sy:
+        cons = sy["connections"]
+        if not isinstance(cons, list):
+            raise ctx.err("system.connections", f"expected a list, got {_show(cons)}")
+        parsed = []
+        for i, c in enumerate(cons):
+            key = f"system.connections[{i}]"
+            if (not isinstance(c, list) or len(c) != 2 or not all(isinstance(x, str) for x in c)
+                    or not all("." in x for x in c)):
+                raise ctx.err(key, f"expected ['role.output', 'role.input'], got {_show(c)}")
+            parsed.append(Connection.parse(c[0], c[1]))
+            if parsed[-1].from_role not in ROLES or parsed[-1].to_role not in ROLES:
+                raise ctx.err(key, f"unknown role in {c} (roles: {sorted(ROLES)})")
+        connections = tuple(parsed)
+    validate = ctx.boolean(sy, "validate", "system.validate", True)
+
+    ou = ctx.table(raw.get("output", {}), "output", _OUTPUT_KEYS)
+    out_dir = ctx.string(ou, "dir", "output.dir", None)
+    output = OutputSpec(dir=Path(out_dir) if out_dir else None,
+                        plots=ctx.boolean(ou, "plots", "output.plots", True))
+    return Scenario(path=path, name=name, description=description, duration=duration,
+                    h_ref=h_ref, stop=stop, components=tuple(components),
+                    waypoints=waypoints, r_t=r_t, order=order, connections=connections,
+                    validate=validate, output=output, raw=raw)
+
+
+def _waypoints(ctx: _Ctx, data: dict) -> tuple[tuple[float, float], ...]:
+    if "waypoints" not in data:
+        raise ctx.err("supervisor.waypoints", "missing (a list of [north, east] in metres)")
+    wps = data["waypoints"]
+    if not isinstance(wps, list):
+        raise ctx.err("supervisor.waypoints",
+                      f"expected a list of [north, east] pairs, got {_show(wps)}")
+    if len(wps) < 1:
+        raise ctx.err("supervisor.waypoints", "expected at least one waypoint, got none")
+    out = []
+    for i, wp in enumerate(wps):
+        key = f"supervisor.waypoints[{i}]"
+        ok = isinstance(wp, list) and len(wp) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in wp)
+        if not ok:
+            bad = wp
+            if isinstance(wp, list):
+                bad = next((x for x in wp if isinstance(x, bool) or not isinstance(
+                    x, (int, float))), wp)
+            raise ctx.err(key, f"expected [north, east] numbers, got {_show(bad)}")
+        if not all(math.isfinite(x) for x in wp):
+            raise ctx.err(key, f"expected finite [north, east], got {wp}")
+        n, e = float(wp[0]), float(wp[1])
+        if out and out[-1] == (n, e):
+            raise ctx.err(key, f"duplicate of waypoint {i - 1} ({n:g}, {e:g})")
+        out.append((n, e))
+    return tuple(out)
+
+
+def _check_types(ctx: _Ctx, spec: ComponentSpec, itf: Interface) -> None:
+    for k, v in spec.parameters.items():
+        key = f"{spec.role}.parameters.{k}"
+        if k == "waypoints":
+            key = "supervisor.waypoints"
+        elif k in ("r_t", "gain_file"):
+            key = f"{spec.role}.{k}"
+        elif k == "h_ref":
+            key = "h_ref"
+        var = itf.variables.get(k)
+        if var is None:
+            raise ctx.err(key, f"{itf.path.name} ({spec.role}) has no variable '{k}'")
+        if var.causality not in ("parameter", "input"):
+            raise ctx.err(key, f"'{k}' in {itf.path.name} is an {var.causality}, "
+                          "not a parameter or input")
+        want = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,),
+                "String": (str,)}[var.type]
+        if (isinstance(v, bool) and var.type != "Boolean") or not isinstance(v, want):
+            raise ctx.err(key, f"'{k}' is a {var.type} in {itf.path.name}, got {_show(v)}")
+
+
+def build_system(scenario: Scenario) -> tuple[System, RunOptions, dict[str, Interface]]:
+    """Read every FMU, check it against its role, and build the System and run options.
+
+    Raises `ScenarioError` / `InterfaceMismatchError` naming the scenario file and key.
+    """
+    ctx = _Ctx(scenario.path)
+    interfaces: dict[str, Interface] = {}
+    comps = []
+    for spec in scenario.components:
+        try:
+            itf = read_interface(spec.fmu, validate=scenario.validate)
+        except InputError as exc:
+            raise ctx.err(spec.fmu_key, str(exc)) from None
+        step = spec.step if spec.step is not None else (itf.step or ROLES[spec.role].step)
+        try:
+            check_role(itf, ROLES[spec.role], step)
+        except InterfaceMismatchError as exc:
+            raise InterfaceMismatchError(
+                f"{scenario.path}: key '{spec.fmu_key}': {exc}", exc.diff) from None
+        _check_types(ctx, spec, itf)
+        interfaces[spec.role] = itf
+        comps.append(Component(spec.role, spec.fmu, dict(spec.parameters), step))
+    try:
+        system = System(components=tuple(comps), connections=scenario.connections,
+                        order=scenario.order)
+        from master.engine import prepare  # connection checks
+
+        prepare_interfaces = prepare(system, scenario.validate, interfaces)
+        system.n_ticks(scenario.duration)
+    except InputError as exc:
+        raise ScenarioError(f"{scenario.path}: {exc}") from None
+    st = scenario.stop
+    stops = [Threshold("supervisor.mission_complete", "true", outcome="complete",
+                       reason="all waypoints done (supervisor mission_complete)"),
+             Threshold("plant.h", "<=", st.min_altitude, 0.0, "failed",
+                       f"ground contact (h <= {st.min_altitude:g} m)"),
+             Threshold("plant.airspeed", "<", st.stall_speed, st.stall_time, "failed",
+                       f"stall (airspeed < {st.stall_speed:g} m/s for more than "
+                       f"{st.stall_time:g} s)")]
+    options = RunOptions(duration=scenario.duration, stop=tuple(stops),
+                         check_finite=st.check_finite, validate=scenario.validate)
+    return system, options, prepare_interfaces
