@@ -122,6 +122,10 @@ def test_dataclass_rejects_unknown_and_bad_values():
                {"phi_r": 0.0}):
         with pytest.raises(SupervisorParamError):
             SupervisorParams(waypoints="1,1", **kw)
+    with pytest.raises(SupervisorParamError, match="entry 2"):
+        SupervisorParams(waypoints=(Waypoint(1.0, 1.0), Waypoint(1.0, 1.0)))
+    with pytest.raises(SupervisorParamError, match="entry 1"):
+        SupervisorParams(waypoints=(Waypoint(math.nan, 1.0),))
     with pytest.raises(dataclass_frozen_error()):
         SupervisorParams(waypoints="1,1").r_t = 3.0
 

@@ -182,6 +182,14 @@ class SupervisorParams:
             object.__setattr__(self, "waypoints", tuple(self.waypoints))
         if not self.waypoints:
             raise SupervisorParamError("waypoints: the waypoint list is empty")
+        for position, wp in enumerate(self.waypoints, start=1):
+            if not (isinstance(wp, Waypoint) and math.isfinite(wp.north)
+                    and math.isfinite(wp.east)):
+                raise SupervisorParamError(f"waypoints: entry {position} ({wp!r}) is not a "
+                                           f"Waypoint with finite north/east")
+            if position > 1 and wp == self.waypoints[position - 2]:
+                raise SupervisorParamError(f"waypoints: entry {position} ({wp!r}) duplicates "
+                                           f"entry {position - 1}")
         for name in ("r_t", "R_min", "phi_r", "rho_switch", "missed_margin", "sample_period"):
             value = getattr(self, name)
             if not isinstance(value, int | float) or not math.isfinite(value):
