@@ -1,0 +1,81 @@
+"""Numerical linearisation about a trim: the coupled model of the paper's eq. (1).
+
+X = [u, w, q, theta, h, v, p, r, phi] (deviations from trim), U = [elevator servo output,
+rudder servo output, thrust]; A_c = dX'/dX, B_c = dX'/dU by central differences of the
+nonlinear equations of motion. A_c = [[A11, A12], [A21, A22]] with A11 the longitudinal
+block (u, w, q, theta, h) and A22 the lateral block (v, p, r, phi).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant.dynamics import airframe_derivatives
+from plant.params import PlantParams
+from plant.state import PAPER_STATES
+from plant.trim import TrimResult
+
+__all__ = ["LinearModel", "linearize", "STATE_NAMES", "INPUT_NAMES", "N_LON"]
+
+STATE_NAMES = ("u", "w", "q", "theta", "h", "v", "p", "r", "phi")
+INPUT_NAMES = ("elevator", "rudder", "thrust")
+N_LON = 5
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """x' = A x + B u about `trim` (units: m/s, rad/s, rad, m; inputs rad, rad, N)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    trim: TrimResult
+    states: tuple[str, ...] = STATE_NAMES
+    inputs: tuple[str, ...] = INPUT_NAMES
+
+    @property
+    def A11(self) -> np.ndarray:
+        return self.A[:N_LON, :N_LON]
+
+    @property
+    def A12(self) -> np.ndarray:
+        return self.A[:N_LON, N_LON:]
+
+    @property
+    def A21(self) -> np.ndarray:
+        return self.A[N_LON:, :N_LON]
+
+    @property
+    def A22(self) -> np.ndarray:
+        return self.A[N_LON:, N_LON:]
+
+
+def _f(params: PlantParams, x0: np.ndarray, dx: np.ndarray, du: np.ndarray,
+       u0: np.ndarray) -> np.ndarray:
+    x = x0.copy()
+    for k, s in enumerate(PAPER_STATES):
+        x[s] += dx[k]
+    de, dr, th = u0 + du
+    d = airframe_derivatives(x, de, dr, th, (0.0, 0.0, 0.0), params)
+    return np.array([d[s] for s in PAPER_STATES])
+
+
+def linearize(params: PlantParams, trim: TrimResult, step: float = 1e-6) -> LinearModel:
+    """Central-difference Jacobians of the 9-state airframe about `trim`."""
+    x0 = np.asarray(trim.x, dtype=float)
+    u0 = np.array([trim.elevator, trim.rudder, trim.thrust])
+    n, m = len(PAPER_STATES), 3
+    A = np.zeros((n, n))
+    B = np.zeros((n, m))
+    zu = np.zeros(m)
+    zx = np.zeros(n)
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = step
+        A[:, j] = (_f(params, x0, e, zu, u0) - _f(params, x0, -e, zu, u0)) / (2 * step)
+    for j in range(m):
+        e = np.zeros(m)
+        e[j] = step
+        B[:, j] = (_f(params, x0, zx, e, u0) - _f(params, x0, zx, -e, u0)) / (2 * step)
+    return LinearModel(A=A, B=B, trim=trim)
