@@ -6,7 +6,14 @@ one-line message and exit code 2, never a traceback. Messages name the file,
 the key or variable, the value and what was wrong.
 """
 
-__all__ = ["InputError", "MavIgcError"]
+__all__ = [
+    "FmuBuildError",
+    "FmuDefinitionError",
+    "FmuStateError",
+    "InputError",
+    "MavIgcError",
+    "VendoringError",
+]
 
 
 class MavIgcError(Exception):
@@ -15,3 +22,23 @@ class MavIgcError(Exception):
 
 class InputError(MavIgcError, ValueError):
     """Bad user input (file, key, value). The CLI exits with code 2."""
+
+
+class FmuDefinitionError(MavIgcError, TypeError):
+    """An FMU class registers a variable wrongly (missing unit, bad causality, ...).
+
+    Raised while the slave class is constructed, i.e. at build time, so a broken
+    interface never reaches a modelDescription.
+    """
+
+
+class FmuStateError(MavIgcError):
+    """`snapshot()` returned something that is not a JSON-serialisable dict."""
+
+
+class FmuBuildError(MavIgcError):
+    """Building an FMU failed: missing slave class, bad spec, or `fmpy validate` problems."""
+
+
+class VendoringError(FmuBuildError):
+    """A vendored source still imports a bare project package, or uses a forbidden form."""

@@ -1,0 +1,1 @@
+"""Toy first-order lag FMU (test fixture for fmikit)."""
