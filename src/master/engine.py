@@ -215,7 +215,8 @@ class _Instance:
         self.sets: list[tuple[Any, Any, int, Any, list[tuple[int, Any, int]]]] = []
 
 
-def _make_callbacks(inst: _Instance, sink: list[FmuMessage]):
+def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
+                    registry: Mapping[str, _Instance]):
     from fmpy import calloc, free
     from fmpy.fmi2 import (
         fmi2CallbackAllocateMemoryTYPE,
@@ -224,15 +225,19 @@ def _make_callbacks(inst: _Instance, sink: list[FmuMessage]):
         fmi2CallbackLoggerTYPE,
     )
 
-    flog = logging.getLogger(f"master.fmu.{inst.role}")
-
     def _logger(env, instance_name, status, category, message):
+        # Route by the instanceName the FMU passes, not by which callback was called:
+        # pythonfmu FMUs share one binary (same soname) and may call another
+        # instance's logger.
+        name = instance_name.decode("utf-8", "replace") if instance_name else ""
+        target = registry.get(name, inst)
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
         st = int(status)
-        m = FmuMessage(inst.role, st, cat, text.strip())
-        inst.messages.append(m)
+        m = FmuMessage(target.role, st, cat, text.strip())
+        target.messages.append(m)
         sink.append(m)
+        flog = logging.getLogger(f"master.fmu.{target.role}")
         level = _LEVEL[st] if 0 <= st < len(_LEVEL) else logging.ERROR
         if st == 0:
             level = logging.DEBUG
@@ -332,7 +337,7 @@ def run_system(system: System, options: RunOptions,
                 instanceName=c.role,
                 fmiCallLogger=options.fmi_call_logger,
             )
-            _make_callbacks(inst, sink)
+            _make_callbacks(inst, sink, instances)
             try:
                 inst.fmu.instantiate(visible=False, callbacks=inst._callbacks, loggingOn=True)
             except Exception as exc:

@@ -203,7 +203,7 @@ def load_scenario(path: Path | str, check_fmus: bool = True) -> Scenario:
         data = ctx.table(raw.get(role, {}), role, _COMPONENT_KEYS | _ROLE_EXTRA[role])
         fmu_key = f"{role}.fmu"
         fmu_value = ctx.string(data, "fmu", fmu_key, f"fmus/{spec.fmu_name}.fmu")
-        fmu = _resolve_file(ctx, fmu_value, fmu_key, "FMU") if check_fmus else Path(fmu_value)
+        fmu = Path(fmu_value)  # resolved after every key is checked
         step = ctx.number(data, "step", f"{role}.step", None, positive=True)
         params = dict(ctx.table(data.get("parameters", {}), f"{role}.parameters",
                                 set(data.get("parameters", {})) if isinstance(
@@ -227,8 +227,7 @@ def load_scenario(path: Path | str, check_fmus: bool = True) -> Scenario:
             params["h_ref"] = h_ref
             if "gain_file" in data:
                 gf = ctx.string(data, "gain_file", "controller.gain_file")
-                params["gain_file"] = (
-                    str(_resolve_file(ctx, gf, "controller.gain_file", "gain")) if gf else "")
+                params["gain_file"] = gf  # resolved after every key is checked
         for k in ("waypoints", "r_t", "gain_file", "h_ref"):
             if k in data.get("parameters", {}):
                 where = "h_ref" if k == "h_ref" else f"{role}.{k}"
@@ -265,6 +264,17 @@ def load_scenario(path: Path | str, check_fmus: bool = True) -> Scenario:
     out_dir = ctx.string(ou, "dir", "output.dir", None)
     output = OutputSpec(dir=Path(out_dir) if out_dir else None,
                         plots=ctx.boolean(ou, "plots", "output.plots", True))
+    if check_fmus:
+        resolved = []
+        for c in components:
+            fmu = _resolve_file(ctx, str(c.fmu), c.fmu_key, "FMU")
+            params = dict(c.parameters)
+            if params.get("gain_file"):
+                params["gain_file"] = str(_resolve_file(ctx, params["gain_file"],
+                                                        "controller.gain_file", "gain"))
+            resolved.append(ComponentSpec(c.role, fmu, c.fmu_key, c.step,
+                                          MappingProxyType(params)))
+        components = resolved
     return Scenario(path=path, name=name, description=description, duration=duration,
                     h_ref=h_ref, stop=stop, components=tuple(components),
                     waypoints=waypoints, r_t=r_t, order=order, connections=connections,
