@@ -40,7 +40,12 @@ def _parser() -> argparse.ArgumentParser:
     for name, (module, help_text) in _COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module, _name=name)
-        mod = importlib.import_module(module)
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:  # a component not installed / not built yet
+            p.set_defaults(_missing=str(exc))
+            p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+            continue
         getattr(mod, "add_arguments_" + name.replace("-", "_"))(p)
     return parser
 
@@ -52,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    if getattr(args, "_missing", None):
+        print(f"mav-igc {args._name}: error: not available ({args._missing})", file=sys.stderr)
+        return 1
     mod = importlib.import_module(args._module)
     run = getattr(mod, "run_" + args._name.replace("-", "_"))
     try:
@@ -59,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"mav-igc {args._name}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `mav-igc modes --json | head`
+        return 0
     except KeyboardInterrupt:
         print(f"mav-igc {args._name}: interrupted", file=sys.stderr)
         return 130

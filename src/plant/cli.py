@@ -1,0 +1,154 @@
+"""`mav-igc trim` and `mav-igc modes`: the plant report beside the paper's numbers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from fmikit.errors import InputError
+
+__all__ = ["add_arguments_trim", "run_trim", "add_arguments_modes", "run_modes",
+           "PAPER_TRIM", "PAPER_OPEN_LOOP", "open_loop_report"]
+
+#: paper, table "Initial conditions used for the non-linear simulation" (straight level, 8 m/s)
+PAPER_TRIM = {"airspeed": 8.0, "alpha": 0.2286, "beta": -0.0532, "theta": 0.2304,
+              "phi": -0.0361, "elevator": -0.2592, "rudder": 0.1255, "thrust": 0.231,
+              "u": 7.78, "v": -0.43, "w": 1.81}
+#: paper, table "Poles of linear state space model - IGC framework" (8 m/s, 0.8 rad/s, 1 m/s)
+PAPER_OPEN_LOOP = {"short_period": {"wn": 35.6, "zeta": 0.285},
+                   "phugoid": {"wn": 1.15, "zeta": 0.219},
+                   "dutch_roll": {"wn": 43.8, "zeta": 0.337},
+                   "roll_subsidence": {"pole": -2.44}, "spiral": {"pole": 1.51}}
+
+
+def _finite(name: str):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {text!r}")
+        return v
+    return conv
+
+
+def _condition_args(p: argparse.ArgumentParser, turn_default: float, climb_default: float):
+    p.add_argument("--airspeed", type=_finite("--airspeed"), default=8.0, metavar="V",
+                   help="airspeed [m/s] (default 8)")
+    p.add_argument("--turn-rate", type=_finite("--turn-rate"), default=turn_default,
+                   metavar="R", help=f"turn rate psi_dot [rad/s] (default {turn_default})")
+    p.add_argument("--climb-rate", type=_finite("--climb-rate"), default=climb_default,
+                   metavar="C", help=f"climb rate [m/s] (default {climb_default})")
+    p.add_argument("--params", default=None, metavar="FILE",
+                   help="plant data file (default: the packaged mav150.toml)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def add_arguments_trim(p: argparse.ArgumentParser) -> None:
+    _condition_args(p, 0.0, 0.0)
+
+
+def _trim(args):
+    from plant.params import load_params
+    from plant.trim import TrimError, trim
+    params = load_params(args.params)
+    try:
+        return params, trim(params, args.airspeed, args.turn_rate, args.climb_rate)
+    except TrimError as exc:
+        raise InputError(f"trim: {exc}") from None
+
+
+def run_trim(args) -> int:
+    _, t = _trim(args)
+    keys = ("airspeed", "alpha", "beta", "theta", "phi", "elevator", "rudder", "thrust",
+            "u", "v", "w")
+    if args.json:
+        d = {k: getattr(t, k) for k in keys}
+        d.update(p=t.p, q=t.q, r=t.r, turn_rate=t.turn_rate, climb_rate=t.climb_rate,
+                 residual=t.residual, feasible=t.feasible, on_limits=list(t.on_limits))
+        print(json.dumps(d))
+        return 0 if t.feasible else 1
+    units = {"airspeed": "m/s", "thrust": "N", "u": "m/s", "v": "m/s", "w": "m/s"}
+    straight = args.turn_rate == 0 and args.climb_rate == 0 and args.airspeed == 8.0
+    print(f"Trim at {t.airspeed:.2f} m/s, turn rate {t.turn_rate:.3f} rad/s, "
+          f"climb rate {t.climb_rate:.2f} m/s (NED, FRD body axes, 3-2-1 Euler)")
+    print(f"{'':10s} {'model':>10s} {'paper':>10s}  unit")
+    for k in keys:
+        paper = f"{PAPER_TRIM[k]:10.4f}" if straight else f"{'-':>10s}"
+        unit = units.get(k, "rad")
+        print(f"{k:10s} {getattr(t, k):10.4f} {paper}  {unit}")
+    print(f"residual {t.residual:.2e}; "
+          + ("on limits: " + ", ".join(t.on_limits) if t.on_limits else "no control on a limit")
+          + ("" if t.feasible else "  ** NOT TRIMMABLE within the limits **"))
+    return 0 if t.feasible else 1
+
+
+def add_arguments_modes(p: argparse.ArgumentParser) -> None:
+    _condition_args(p, 0.8, 1.0)
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--igc", action="store_true",
+                   help="the 15-state IGC model's open-loop poles (servos, h, x1, x2 included)")
+    g.add_argument("--closed-loop", action="store_true",
+                   help="closed-loop modes with the designed gain (continuous equivalents)")
+    p.add_argument("--gain-file", default=None, metavar="FILE",
+                   help="gain file for --closed-loop (default: the packaged design)")
+
+
+def open_loop_report(params, t) -> dict:
+    """The modes of the coupled A_c and the decoupled A22 spiral, keyed as `modes --json`."""
+    from plant.linearize import linearize
+    from plant.modes import LAT, name_modes
+    lm = linearize(params, t)
+    named = name_modes(lm.A, lm.states, {"altitude": ("h",)})
+    dec = name_modes(lm.A22, LAT)
+    out: dict = {}
+    for k in ("short_period", "phugoid", "dutch_roll"):
+        m = named.get(k)
+        out[k] = None if m is None else {kk: m.as_oscillation()[kk]
+                                         for kk in ("wn", "zeta", "lateral_share")}
+    for k in ("roll_subsidence", "spiral"):
+        m = named.get(k)
+        out[k] = None if m is None else {kk: m.as_real()[kk] for kk in ("pole", "lateral_share")}
+    ds = dec.get("spiral")
+    out["decoupled_spiral"] = None if ds is None else {"pole": float(ds.eig.real)}
+    out["altitude"] = ({"pole": float(named["altitude"].eig.real)}
+                       if "altitude" in named else None)
+    out["trim"] = {"airspeed": t.airspeed, "turn_rate": t.turn_rate, "climb_rate": t.climb_rate,
+                   "feasible": t.feasible, "on_limits": list(t.on_limits)}
+    return out
+
+
+def _fmt(mode, paper):
+    if mode is None:
+        return f"{'not found':>24s}"
+    if "wn" in mode:
+        s = f"{mode['wn']:7.2f} rad/s, {mode['zeta']:6.3f}"
+    else:
+        s = f"{mode['pole']:+8.3f} 1/s"
+    return f"{s:>24s}"
+
+
+def run_modes(args) -> int:
+    if args.igc or args.closed_loop:
+        from controller import report  # the controller package owns the IGC tables
+        return report.run_modes(args)
+    params, t = _trim(args)
+    rep = open_loop_report(params, t)
+    if args.json:
+        print(json.dumps(rep))
+        return 0
+    print(f"Open-loop modes of the coupled model A_c at {t.airspeed:.2f} m/s, "
+          f"{t.turn_rate:.3f} rad/s turn, {t.climb_rate:.2f} m/s climb"
+          + ("" if t.feasible else " (trim NOT feasible within limits)"))
+    print(f"{'mode':18s} {'model':>24s} {'paper':>24s} {'lateral share':>14s}")
+    for k, paper in PAPER_OPEN_LOOP.items():
+        m = rep[k]
+        ps = (f"{paper['wn']:7.2f} rad/s, {paper['zeta']:6.3f}" if "wn" in paper
+              else f"{paper['pole']:+8.3f} 1/s")
+        share = f"{m['lateral_share']:14.2f}" if m else ""
+        print(f"{k:18s} {_fmt(m, paper)} {ps:>24s}{share}")
+    ds = rep["decoupled_spiral"]
+    print(f"{'spiral of A22 only':18s} {_fmt(ds, None)} {'stable (paper)':>24s}")
+    return 0
