@@ -40,8 +40,9 @@ import math
 import shutil
 import sys
 import time as _time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -283,7 +284,6 @@ def run_system(system: System, options: RunOptions,
         interfaces = prepare(system, validate=options.validate)
     n_ticks = system.n_ticks(options.duration)
     tick_ns = system.tick_ns
-    comps = {c.role: c for c in system.components}
     instances = {
         c.role: _Instance(c.role, interfaces[c.role], c.step_ns, c.step_ns // tick_ns)
         for c in system.components

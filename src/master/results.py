@@ -34,8 +34,9 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -172,7 +173,7 @@ def summarize(result: RunResult, scenario_name: str,
 
 
 def write_csv(path: Path, result: RunResult) -> None:
-    header = ["time [s]"] + [f"{c} [{u or '-'}]" for c, u in zip(result.columns, result.units)]
+    header = ["time [s]"] + [f"{c} [{u or '-'}]" for c, u in zip(result.columns, result.units, strict=True)]
     data = np.column_stack([result.time, result.data]) if len(result.time) else np.zeros(
         (0, len(header)))
     with open(path, "w", newline="") as f:

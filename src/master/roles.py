@@ -12,9 +12,9 @@ in the FMU are allowed (they are simply not connected).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
 
 from master.errors import InterfaceMismatchError
 from master.system import Connection, Interface

@@ -3,8 +3,8 @@ False (pythonfmu turns that into fmi2Discard). Output y [m] = time of the last s
 """
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
 from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 
 class ToyFailer(Fmi2Slave):
