@@ -173,7 +173,8 @@ def summarize(result: RunResult, scenario_name: str,
 
 
 def write_csv(path: Path, result: RunResult) -> None:
-    header = ["time [s]"] + [f"{c} [{u or '-'}]" for c, u in zip(result.columns, result.units, strict=True)]
+    header = ["time [s]"] + [f"{c} [{u or '-'}]"
+                             for c, u in zip(result.columns, result.units, strict=True)]
     data = np.column_stack([result.time, result.data]) if len(result.time) else np.zeros(
         (0, len(header)))
     with open(path, "w", newline="") as f:
