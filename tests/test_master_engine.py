@@ -73,6 +73,7 @@ def test_multirate_schedule(toys):
     k = np.arange(201)
     np.testing.assert_array_equal(r.signal("fast.count"), k)
     np.testing.assert_array_equal(r.signal("mid.count"), (k + 1) // 2)  # stepped at even k
+    np.testing.assert_array_equal(r.signal("mid.parity"), ((k + 1) // 2) % 2)
     np.testing.assert_array_equal(r.signal("slow.count"), np.where(k == 0, 0, np.where(
         k <= 100, 1, 2)))  # stepped at k = 0 and k = 100
     assert r.signal("slow.t_seen")[-1] == 1.0 and r.signal("slow.h_seen")[-1] == 1.0

@@ -298,19 +298,21 @@ def run_system(system: System, options: RunOptions,
     real_idx: dict[str, int] = {}
     int_idx: dict[str, int] = {}
     col_of: list[tuple[str, int]] = []  # per column: ("r"|"i", index in its buffer)
+    # buffer slots grouped per component and type (one get call each), columns in
+    # modelDescription order
     for c in system.components:
-        for v in interfaces[c.role].variables.values():
-            if v.causality != "output" or v.type not in _CT:
-                continue
+        outs = [v for v in interfaces[c.role].variables.values()
+                if v.causality == "output" and v.type in _CT]
+        for typ in ("Real", "Integer", "Boolean"):
+            for v in outs:
+                if v.type == typ:
+                    idx = real_idx if typ == "Real" else int_idx
+                    idx[f"{c.role}.{v.name}"] = len(idx)
+        for v in outs:
             key = f"{c.role}.{v.name}"
             columns.append(key)
             units.append(v.unit)
-            if v.type == "Real":
-                real_idx[key] = len(real_idx)
-                col_of.append(("r", real_idx[key]))
-            else:
-                int_idx[key] = len(int_idx)
-                col_of.append(("i", int_idx[key]))
+            col_of.append(("r", real_idx[key]) if v.type == "Real" else ("i", int_idx[key]))
     rbuf = np.zeros(max(1, len(real_idx)), dtype=np.float64)
     ibuf = np.zeros(max(1, len(int_idx)), dtype=np.int32)
     rbuf_c = (ctypes.c_double * len(rbuf)).from_buffer(rbuf)

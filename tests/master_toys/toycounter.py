@@ -1,7 +1,8 @@
 """Toy counter for the master tests: counts its doStep calls.
 
 Outputs count (Integer), t_seen [s] (currentCommunicationPoint of the last step),
-h_seen [s] (its step size), done (Boolean: count >= limit).
+h_seen [s] (its step size), done (Boolean: count >= limit), parity (Integer,
+count % 2, registered after the Boolean so output types interleave).
 """
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -25,12 +26,15 @@ class ToyCounter(Fmi2Slave):
         self.register_variable(Real("t_seen", causality=Fmi2Causality.output))
         self.register_variable(Real("h_seen", causality=Fmi2Causality.output))
         self.register_variable(Boolean("done", causality=Fmi2Causality.output))
+        self.parity = 0  # an Integer after a Boolean: outputs of mixed types interleave
+        self.register_variable(Integer("parity", causality=Fmi2Causality.output))
 
     def do_step(self, current_time, step_size):
         self.count += 1
         self.t_seen = current_time
         self.h_seen = step_size
         self.done = self.count >= self.limit
+        self.parity = self.count % 2
         return True
 
     def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
