@@ -1,0 +1,59 @@
+"""The three mav-igc FMUs and the `build` sub-command (same code as `build_fmus.py`)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterable
+from pathlib import Path
+
+from fmikit.build import FmuSpec, build_fmu
+from fmikit.errors import InputError
+
+__all__ = ["SPECS", "add_arguments_build", "build_all", "run_build"]
+
+# Host-side tools inside the component packages; they import other packages
+# (controller, cvxpy, ...) and are never used inside an FMU.
+_HOST_ONLY = ("*/cli.py", "*/runcli.py", "*/calibrate.py", "*/report.py", "fmikit/build*.py")
+
+SPECS: dict[str, FmuSpec] = {
+    spec.name: spec
+    for spec in (
+        FmuSpec("MavPlant", "plant.fmu:MavPlantSlave", ("plant", "fmikit"),
+                data=("plant/data/*.toml",), exclude=_HOST_ONLY),
+        FmuSpec("IgcController", "controller.fmu:IgcControllerSlave",
+                ("controller", "plant", "fmikit"), data=("controller/data/*",),
+                exclude=_HOST_ONLY),
+        FmuSpec("WaypointSupervisor", "supervisor.fmu:WaypointSupervisorSlave",
+                ("supervisor", "fmikit"), data=("supervisor/data/*",), exclude=_HOST_ONLY),
+    )
+}
+"""FMU name (modelIdentifier) -> build spec."""
+
+
+def build_all(out_dir: str | Path, names: Iterable[str] | None = None) -> list[Path]:
+    """Build the FMUs `names` (default: all of SPECS) into `out_dir`; return their paths.
+
+    Raises:
+        InputError: an unknown FMU name.
+        FmuBuildError: a slave module/class does not exist yet, or a build fails.
+    """
+    names = list(SPECS) if names is None else list(names)
+    unknown = [n for n in names if n not in SPECS]
+    if unknown:
+        raise InputError(f"unknown FMU name(s) {unknown}; known: {sorted(SPECS)}")
+    return [build_fmu(SPECS[name], out_dir) for name in names]
+
+
+def add_arguments_build(parser: argparse.ArgumentParser) -> None:
+    """Arguments of `mav-igc build` / `build_fmus.py`."""
+    parser.add_argument("--out", metavar="DIR", default="fmus",
+                        help="output folder for the .fmu files (default: fmus)")
+    parser.add_argument("--only", metavar="NAME", nargs="+", choices=sorted(SPECS),
+                        help="build only these FMUs")
+
+
+def run_build(args: argparse.Namespace) -> int:
+    """Build and print one line per FMU: name, path, size [kB]. Returns the exit code."""
+    for path in build_all(args.out, args.only):
+        print(f"{path.stem:<20} {path}  {path.stat().st_size / 1024:.0f} kB")
+    return 0

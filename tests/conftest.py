@@ -1,0 +1,30 @@
+"""Shared pytest fixtures (keep small and generic)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory):
+    """Build FMUs once per session: `built_fmus(spec_or_name) -> Path` of the .fmu.
+
+    Accepts an `fmikit.build.FmuSpec` or a name from `fmikit.buildall.SPECS`
+    ("MavPlant", "IgcController", "WaypointSupervisor"). Each spec is built once into
+    its own folder of a session temp dir and reused by every later request.
+    """
+    from fmikit.build import build_fmu
+    from fmikit.buildall import SPECS
+
+    root = tmp_path_factory.mktemp("fmus")
+    cache: dict = {}
+
+    def build(spec) -> Path:
+        spec = SPECS[spec] if isinstance(spec, str) else spec
+        if spec not in cache:
+            cache[spec] = build_fmu(spec, root / f"{spec.name}_{len(cache)}")
+        return cache[spec]
+
+    return build

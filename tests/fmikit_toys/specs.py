@@ -1,0 +1,15 @@
+"""Build specs of the toy FMUs (sources in this folder, fmikit from src/)."""
+
+from pathlib import Path
+
+from fmikit.build import SRC, FmuSpec
+
+TOYS = Path(__file__).resolve().parent
+
+TOYLAG = FmuSpec("ToyLag", "toylag.fmu:ToyLagSlave", ("toylag", "fmikit"),
+                 data=("toylag/data/*.toml",), source_roots=(TOYS, SRC))
+# Same package and module names (toyhelper.constants, toyhelper.fmu), different GAIN.
+CLASH_A = FmuSpec("ClashA", "toyhelper.fmu:ToyHelperSlave", ("toyhelper", "fmikit"),
+                  source_roots=(TOYS / "clash_a", SRC))
+CLASH_B = FmuSpec("ClashB", "toyhelper.fmu:ToyHelperSlave", ("toyhelper", "fmikit"),
+                  source_roots=(TOYS / "clash_b", SRC))

@@ -1,0 +1,181 @@
+"""Fast tests of fmikit.base.MavFmuBase, run in-process (no FMU build).
+
+References: FMI 2.0.4 standard (ModelStructure, causality/variability/initial
+tables, schema order of fmiModelDescription), pythonfmu 0.7.0 Fmi2Slave behaviour.
+"""
+
+import json
+
+import pytest
+from pythonfmu.enums import Fmi2Status
+
+from fmikit.base import FmuCallError, MavFmuBase, SampleClock
+from fmikit.errors import FmuDefinitionError, FmuStateError
+
+
+class Counter(MavFmuBase):
+    """Integrates u; keeps a hidden step counter; can be made to fail."""
+
+    default_step_size = 0.02
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.add_real("u", "input", "m/s", "rate", start=2.0)
+        self.add_real("x", "output", "m", "integral of u")
+        self.add_integer("n", "output", "steps taken")
+        self.add_boolean("done", "output", "n >= 3")
+        self.add_string("label", "parameter", "free text", start="a")
+        self.add_real("k", "calculatedParameter", "1", "derived gain")
+        self._hidden = []  # appended each step: internal state outside registered vars
+        self.boom = None
+
+    def step(self, t, dt):
+        if self.boom:
+            raise self.boom
+        self.x += self.u * dt
+        self.n += 1
+        self.done = self.n >= 3
+        self._hidden.append(self.n)
+
+    def snapshot(self):
+        return {"hidden": self._hidden}
+
+    def restore(self, state):
+        self._hidden = state["hidden"]
+
+
+class Stateless(MavFmuBase):
+    can_handle_variable_step = False
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.add_real("y", "output", "rad", "angle")
+
+    def step(self, t, dt):
+        pass
+
+
+def _messages(slave):
+    return [(m.status, m.category, m.msg) for m in slave.log_queue]
+
+
+def test_real_without_unit_or_with_unknown_unit_is_rejected():
+    class NoUnit(Stateless):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.add_real("z", "output", "", "no unit")
+
+    class BadUnit(Stateless):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.add_real("z", "output", "furlong", "unknown unit")
+
+    with pytest.raises(FmuDefinitionError, match="'z'.*no unit"):
+        NoUnit(instance_name="a")
+    with pytest.raises(FmuDefinitionError, match="furlong"):
+        BadUnit(instance_name="a")
+
+
+def test_bad_causality_and_continuous_integer_are_rejected():
+    class BadCausality(Stateless):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.add_integer("i", "outptu", "typo")
+
+    class ContinuousInt(Stateless):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.add_integer("i", "output", "count", variability="continuous")
+
+    with pytest.raises(FmuDefinitionError, match="outptu"):
+        BadCausality(instance_name="a")
+    with pytest.raises(FmuDefinitionError, match="continuous"):
+        ContinuousInt(instance_name="a")
+
+
+def test_model_description_units_structure_and_flags():
+    root = Counter(instance_name="a").to_xml()
+    tags = [child.tag for child in root]
+    # FMI 2.0 schema order: CoSimulation, UnitDefinitions, ..., LogCategories, DefaultExperiment
+    assert tags.index("UnitDefinitions") == tags.index("CoSimulation") + 1
+    assert tags.index("DefaultExperiment") < tags.index("ModelVariables")
+    units = {u.get("name"): u.find("BaseUnit").attrib for u in root.iter("Unit")}
+    assert units == {"1": {}, "m": {"m": "1"}, "m/s": {"m": "1", "s": "-1"}}
+    variables = {sv.get("name"): sv for sv in root.find("ModelVariables")}
+    assert variables["x"].find("Real").get("unit") == "m"
+    assert variables["u"].find("Real").get("start") == "2"
+    assert variables["n"].get("variability") == "discrete"
+    assert variables["done"].get("variability") == "discrete"
+    assert variables["k"].get("initial") == "calculated"
+    assert all(sv.get("description") for sv in variables.values())
+    outputs = root.find("ModelStructure/Outputs")
+    assert [(u.get("index"), u.get("dependencies")) for u in outputs] == [
+        ("2", ""), ("3", ""), ("4", "")]
+    initial = [u.get("index") for u in root.find("ModelStructure/InitialUnknowns")]
+    assert initial == ["2", "3", "4", "6"]  # outputs + calculatedParameter k
+    cs = root.find("CoSimulation").attrib
+    assert cs["canGetAndSetFMUstate"] == cs["canSerializeFMUstate"] == "true"
+    assert cs["needsExecutionTool"] == "false"
+    assert root.find("DefaultExperiment").get("stepSize") == "0.02"
+    cs = Stateless(instance_name="b").to_xml().find("CoSimulation").attrib
+    assert cs["canGetAndSetFMUstate"] == "false"  # no snapshot/restore: not claimed
+    assert cs["canHandleVariableCommunicationStepSize"] == "false"
+
+
+def test_step_exception_is_logged_with_traceback_and_discards():
+    slave = Counter(instance_name="ctr")
+    slave.boom = ZeroDivisionError("divide by 0% margin")
+    assert slave.do_step(0.0, 0.02) is False  # pythonfmu turns False into fmi2Discard
+    (status, category, msg), = _messages(slave)
+    assert status == Fmi2Status.error and category == "logStatusError"
+    assert "ZeroDivisionError: divide by 0%% margin" in msg  # '%' escaped for printf hosts
+    assert "Traceback" in msg and "in step" in msg
+    slave.boom = None
+    assert slave.do_step(0.02, 0.02) is False  # latched until fmi2Reset
+    assert "refused" in _messages(slave)[-1][2]
+
+
+def test_init_hook_exception_is_logged_then_raised():
+    class BadInit(Stateless):
+        def exit_initialization(self):
+            raise KeyError("gain_file")
+
+    slave = BadInit(instance_name="b")
+    with pytest.raises(FmuCallError, match="KeyError"):
+        slave.exit_initialization_mode()  # pythonfmu turns the raise into fmi2Fatal
+    assert "fmi2ExitInitializationMode failed: KeyError: 'gain_file'" in _messages(slave)[0][2]
+
+
+def test_state_round_trip_restores_hidden_state_and_does_not_alias():
+    slave = Counter(instance_name="a")
+    slave.do_step(0.0, 0.02)
+    state = slave._get_fmu_state()
+    json.dumps(state)  # serialisable, as fmi2SerializeFMUstate needs
+    for k in (1, 2):
+        slave.do_step(0.02 * k, 0.02)
+    first = (slave.x, slave.n, slave._hidden[:])
+    slave._set_fmu_state(state)
+    assert (slave.x, slave.n, slave._hidden) == (pytest.approx(0.04), 1, [1])
+    for k in (1, 2):
+        slave.do_step(0.02 * k, 0.02)
+    assert (slave.x, slave.n, slave._hidden) == first
+    assert state["internal"]["hidden"] == [1]  # later steps did not mutate the saved state
+
+
+def test_snapshot_that_is_not_json_is_reported():
+    slave = Counter(instance_name="a")
+    slave._hidden = {1, 2}
+    with pytest.raises(FmuCallError, match="not JSON-serialisable") as info:
+        slave._get_fmu_state()
+    assert isinstance(info.value.__cause__, FmuStateError)
+
+
+def test_sample_clock_on_integer_grid():
+    """A 1 s clock seen by a 0.02 s master fires at k = 0, 50, 100 (t_k = k * 0.02)."""
+    clock = SampleClock(1.0)
+    fired = [k for k in range(151) if len(clock.ticks(k * 0.02, 0.02)) == 1]
+    assert fired == [0, 50, 100, 150]
+    assert list(SampleClock(0.05).ticks(0.1, 0.1)) == [2, 3]
+    assert SampleClock(0.02).is_multiple(0.06) and not SampleClock(0.02).is_multiple(0.03)
+    with pytest.raises(FmuDefinitionError):
+        SampleClock(0.0)

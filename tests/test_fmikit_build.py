@@ -1,0 +1,105 @@
+"""Fast tests of the vendoring builder: import rewriting, checks, specs, clear errors.
+
+Reference: docs/develop.md (only `from pkg.x import y` is allowed between packages).
+"""
+
+import pytest
+
+from fmikit import build
+from fmikit.build import FmuSpec, build_fmu, check_vendored_imports, rewrite_imports
+from fmikit.buildall import SPECS, add_arguments_build, build_all
+from fmikit.errors import FmuBuildError, InputError, VendoringError
+from fmikit_toys.specs import CLASH_A, CLASH_B, TOYLAG
+
+
+def test_rewrite_imports_only_touches_project_from_imports():
+    text = ("from plant.state import S\n"
+            "    from fmikit.base import MavFmuBase  # lazy\n"
+            "from plant import dynamics\n"
+            "from plantx.y import z\n"
+            "import numpy as np\n"
+            "from supervisor.a import b\n")
+    out = rewrite_imports(text, ["plant", "fmikit"], "mavigc_v_00000000")
+    assert out.splitlines() == [
+        "from mavigc_v_00000000.plant.state import S",
+        "    from mavigc_v_00000000.fmikit.base import MavFmuBase  # lazy",
+        "from mavigc_v_00000000.plant import dynamics",
+        "from plantx.y import z",
+        "import numpy as np",
+        "from supervisor.a import b",  # not vendored here: left for the check to report
+    ]
+
+
+@pytest.mark.parametrize("line, what", [
+    ("import plant.state\n", "bare import of 'plant.state'"),
+    ("import fmikit.base as fb\n", "bare import of 'fmikit.base'"),
+    ("from supervisor.algorithm import step\n", "bare import of 'supervisor.algorithm'"),
+    ("x = importlib.resources.files('plant')\n", "literal 'plant'"),
+    ("from ... import far\n", "relative import escapes"),
+])
+def test_check_vendored_imports_reports_file_line_and_form(tmp_path, line, what):
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "mod.py").write_text("import math\n" + line)
+    with pytest.raises(VendoringError, match="pkg/mod.py:2") as info:
+        check_vendored_imports(tmp_path, "mavigc_v_00000000")
+    assert what in str(info.value)
+
+
+def test_check_vendored_imports_accepts_rewritten_tree(tmp_path):
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "mod.py").write_text(
+        "from mavigc_v_00000000.plant.state import S\nfrom . import sibling\n")
+    check_vendored_imports(tmp_path, "mavigc_v_00000000")
+
+
+def test_build_refuses_a_bare_project_import(tmp_path):
+    (tmp_path / "badpkg").mkdir()
+    (tmp_path / "badpkg" / "__init__.py").write_text("")
+    (tmp_path / "badpkg" / "fmu.py").write_text("import fmikit.base as base\n")
+    spec = FmuSpec("Bad", "badpkg.fmu:BadSlave", ("badpkg", "fmikit"),
+                   source_roots=(tmp_path, build.SRC))
+    with pytest.raises(VendoringError, match="badpkg/fmu.py:1: bare import of 'fmikit.base'"):
+        build_fmu(spec, tmp_path / "out")
+
+
+def test_missing_module_or_class_is_named(tmp_path):
+    spec = FmuSpec("Nope", "toylag.nothere:ToyLagSlave", TOYLAG.packages,
+                   source_roots=TOYLAG.source_roots)
+    with pytest.raises(FmuBuildError, match="module 'toylag.nothere' .* does not exist"):
+        build_fmu(spec, tmp_path)
+    spec = FmuSpec("Nope", "toylag.fmu:Missing", TOYLAG.packages,
+                   source_roots=TOYLAG.source_roots)
+    with pytest.raises(FmuBuildError, match="module 'toylag.fmu' has no class 'Missing'"):
+        build_fmu(spec, tmp_path)
+    assert not list(tmp_path.iterdir())
+
+
+def test_spec_checks():
+    with pytest.raises(FmuBuildError, match="package.module:Class"):
+        FmuSpec("X", "plant.fmu", ("plant",))
+    with pytest.raises(FmuBuildError, match="not in packages"):
+        FmuSpec("X", "plant.fmu:S", ("fmikit",))
+    with pytest.raises(FmuBuildError, match="not found"):
+        build._collect(FmuSpec("X", "ghost.fmu:S", ("ghost",)))
+
+
+def test_vendor_name_changes_with_content_and_differs_per_fmu():
+    names = {build.vendor_name(s, build._digest(s, build._collect(s)))
+             for s in (TOYLAG, CLASH_A, CLASH_B)}
+    assert len(names) == 3 and all(n.startswith("mavigc_") for n in names)
+    files = build._collect(TOYLAG)
+    assert "toylag/data/lag.toml" in files and "fmikit/base.py" in files
+    assert build._digest(TOYLAG, files) == build._digest(TOYLAG, build._collect(TOYLAG))
+
+
+def test_registry_and_cli_arguments():
+    import argparse
+
+    assert set(SPECS) == {"MavPlant", "IgcController", "WaypointSupervisor"}
+    assert SPECS["IgcController"].packages == ("controller", "plant", "fmikit")
+    parser = argparse.ArgumentParser()
+    add_arguments_build(parser)
+    args = parser.parse_args(["--only", "MavPlant", "WaypointSupervisor"])
+    assert (args.out, args.only) == ("fmus", ["MavPlant", "WaypointSupervisor"])
+    with pytest.raises(InputError, match="Ghost"):
+        build_all("unused", ["Ghost"])

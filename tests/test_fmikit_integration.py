@@ -1,0 +1,150 @@
+"""Toy FMUs built with fmikit.build and run through fmpy's low-level FMI 2.0 API.
+
+References: analytic lag solution y(t) = u (1 - exp(-t/tau)) (toylag/model.py);
+FMI 2.0.4 fmi2GetFMUstate/SetFMUstate/Reset semantics; fmpy.validation.validate_fmu.
+"""
+
+import math
+
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from fmikit.buildall import SPECS
+from fmikit.errors import FmuBuildError
+from fmikit_toys.host import hosted
+from fmikit_toys.specs import CLASH_A, CLASH_B, TOYLAG
+
+pytestmark = pytest.mark.integration
+
+H = 0.1  # s, communication step of the toy (its DefaultExperiment stepSize)
+
+
+def _run(host, fmu, t0_tick, n_steps):
+    """Step n_steps from tick t0_tick on the integer grid t_k = k*H; sample y [m], count."""
+    out = []
+    for k in range(t0_tick, t0_tick + n_steps):
+        fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+        out.append((host.real(fmu, "y"), host.integer(fmu, "count")))
+    return out
+
+
+def test_toy_fmu_validates_with_units_and_structure(built_fmus):
+    path = built_fmus(TOYLAG)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path), validate=True)
+    assert md.coSimulation.modelIdentifier == "ToyLag"
+    assert md.defaultExperiment.stepSize == "0.1"
+    units = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
+    assert units == {"u": "m", "y": "m", "tau": "s", "substep": "s", "fail_at": "s"}
+    assert {u.name for u in md.unitDefinitions} == {"m", "s"}
+    assert {u.variable.name for u in md.initialUnknowns} == {"y", "count"}
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+
+
+def test_toy_output_matches_analytic_lag(built_fmus):
+    with hosted(built_fmus(TOYLAG)) as host:
+        fmu = host.instantiate("lag", {"u": 2.0})
+        samples = _run(host, fmu, 0, 10)
+    for k, (y, count) in enumerate(samples, start=1):
+        assert y == pytest.approx(2.0 * (1 - math.exp(-k * H / 0.5)), rel=1e-12)
+        assert count == 2 * k  # two 0.05 s substeps per 0.1 s step
+
+
+def test_step_exception_text_reaches_fmpy_logger(built_fmus):
+    with hosted(built_fmus(TOYLAG)) as host:
+        fmu = host.instantiate("faulty", {"fail_at": 0.2})
+        _run(host, fmu, 0, 2)
+        with pytest.raises(FMICallException, match="status 2"):  # fmi2Discard
+            fmu.doStep(currentCommunicationPoint=2 * H, communicationStepSize=H)
+    errors = [m for m in host.messages if m[1] == 3]  # fmi2Error
+    assert errors, host.messages
+    instance, _, category, text = errors[0]
+    assert (instance, category) == ("faulty", "logStatusError")
+    assert "ZeroDivisionError: injected fault at t=0.2" in text
+    assert "(100% sure)" in text  # '%' survived the printf formatting in the host
+    assert "Traceback" in text and "toylag/fmu.py" in text
+
+
+def test_init_exception_text_reaches_logger_then_fatal(built_fmus):
+    with hosted(built_fmus(TOYLAG)) as host:
+        with pytest.raises(FMICallException, match="status 4"):  # fmi2Fatal
+            host.instantiate("badinit", {"fail_init": True})
+        host.instances.pop()  # after fmi2Fatal no further call to that instance
+    texts = [m[3] for m in host.messages if m[0] == "badinit"]
+    assert any("ValueError: fail_init requested (tau=0.5 s)" in t for t in texts), texts
+
+
+def test_state_save_restore_reproduces_samples_exactly(built_fmus):
+    with hosted(built_fmus(TOYLAG)) as host:
+        fmu = host.instantiate("st", {"u": 1.0})
+        _run(host, fmu, 0, 3)
+        state = fmu.getFMUstate()  # t1 = 0.3 s
+        host.set(fmu, "u", -1.0)
+        first = _run(host, fmu, 3, 5)  # to t2 = 0.8 s
+        fmu.setFMUstate(state)
+        assert host.real(fmu, "u") == 1.0  # inputs are part of the state too
+        host.set(fmu, "u", -1.0)
+        again = _run(host, fmu, 3, 5)
+        serialized = fmu.serializeFMUstate(state)
+        fmu.setFMUstate(fmu.deSerializeFMUstate(serialized))
+        host.set(fmu, "u", -1.0)
+        third = _run(host, fmu, 3, 5)
+        fmu.freeFMUstate(state)
+    assert again == first and third == first  # bit-identical, hidden lag state included
+
+
+def test_reset_gives_a_fresh_trajectory(built_fmus):
+    with hosted(built_fmus(TOYLAG)) as host:
+        fmu = host.instantiate("rs", {"u": 3.0})
+        fresh = _run(host, fmu, 0, 4)
+        fmu.reset()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        host.set(fmu, "u", 3.0)
+        fmu.exitInitializationMode()
+        assert _run(host, fmu, 0, 4) == fresh
+
+
+def test_two_instances_of_one_fmu_stay_independent(built_fmus):
+    with hosted(built_fmus(TOYLAG)) as host:
+        a = host.instantiate("a", {"u": 1.0})
+        b = host.instantiate("b", {"u": 5.0, "tau": 0.2})
+        ya = _run(host, a, 0, 3)
+        yb = _run(host, b, 0, 3)
+        ya_more = _run(host, a, 3, 1)
+    assert ya[-1][0] == pytest.approx(1.0 * (1 - math.exp(-0.3 / 0.5)), rel=1e-12)
+    assert yb[-1][0] == pytest.approx(5.0 * (1 - math.exp(-0.3 / 0.2)), rel=1e-12)
+    assert ya_more[0][1] == 8  # a's hidden counter was not advanced by b's steps
+
+
+def test_two_builds_with_same_module_names_keep_their_own_modules(built_fmus):
+    """toyhelper.constants.GAIN is 1.0 in ClashA and 2.0 in ClashB; one process, both loaded."""
+    with hosted(built_fmus(CLASH_A)) as host_a, hosted(built_fmus(CLASH_B)) as host_b:
+        a = host_a.instantiate("a", {"u": 3.0})
+        b = host_b.instantiate("b", {"u": 3.0})
+        for fmu in (a, b):
+            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
+        assert (host_a.real(a, "y"), host_b.real(b, "y")) == (3.0, 6.0)
+
+
+@pytest.mark.parametrize("name", sorted(SPECS))
+def test_project_fmus_build_and_validate(built_fmus, name):
+    try:
+        path = built_fmus(name)
+    except FmuBuildError as exc:
+        if "(yet)" in str(exc):
+            pytest.skip(str(exc))
+        raise
+    assert validate_fmu(str(path)) == []
+
+
+def test_same_fmu_extracted_again_after_delete_still_loads(built_fmus):
+    """fmpy.simulate_fmu extracts, runs and deletes per call; a second run in the same
+    process must not reuse modules from the deleted folder (data file read at __init__)."""
+    path = built_fmus(TOYLAG)
+    for run in range(3):
+        with hosted(path) as host:
+            fmu = host.instantiate(f"run{run}", {"u": 1.0})
+            assert _run(host, fmu, 0, 1)[0][1] == 2
