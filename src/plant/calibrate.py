@@ -26,7 +26,6 @@ import sys
 import time
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +40,7 @@ from plant.trim import TrimError, trim, trim_state
 
 __all__ = ["CalibrationSpec", "load_spec", "residuals", "calibrate", "main"]
 
-_DATA = Path(str(resources.files("plant") / "data"))
+_DATA = Path(__file__).resolve().parent / "data"
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, fields, replace
-from importlib import resources
 from pathlib import Path
 
 from fmikit.errors import InputError
@@ -182,7 +181,7 @@ DEFAULT_FILE = "mav150.toml"
 
 
 def _default_path() -> Path:
-    return Path(str(resources.files("plant") / "data" / DEFAULT_FILE))
+    return Path(__file__).resolve().parent / "data" / DEFAULT_FILE  # works when vendored
 
 
 def load_params(path: str | Path | None = None) -> PlantParams:

@@ -1,0 +1,179 @@
+"""`MavPlantSlave`: the MAV plant as an FMI 2.0 co-simulation FMU (pythonfmu 0.7.0).
+
+Thin on purpose: inputs are copied into the input vector, `plant.integrate.rk4_step`
+advances the state with a fixed substep on an integer grid, outputs are copied out.
+Physics lives in `plant.dynamics`; frames and units in `plant/README.md`.
+
+Timing: no direct feedthrough. During doStep(t, dt) the inputs set before the call are
+held; the outputs afterwards are the state at t + dt. GPS position is sampled at
+k * gps_period (the state at that instant, on the substep grid) and held between fixes.
+Saturated-time counters add dt whenever a command is beyond its limit during a step.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fmikit.base import MavFmuBase
+from fmikit.errors import InputError
+from plant.dynamics import air_data, saturate_inputs
+from plant.integrate import rk4_step
+from plant.params import load_params
+from plant.state import N_STATES, S
+
+__all__ = ["MavPlantSlave", "PAPER_INITIAL"]
+
+#: paper, table "Initial conditions used for the non-linear simulation", at 20 m altitude
+PAPER_INITIAL = {"u": 7.78, "v": -0.43, "w": 1.81, "p": 0.0, "q": 0.0, "r": 0.0,
+                 "phi": -0.0361, "theta": 0.2304, "psi": 0.0, "north": 0.0, "east": 0.0,
+                 "h": 20.0, "elevator": -0.2592, "rudder": 0.1255}
+
+_INIT_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
+               "phi": "rad", "theta": "rad", "psi": "rad", "north": "m", "east": "m",
+               "h": "m", "elevator": "rad", "rudder": "rad"}
+_SLOT = {"u": S.U, "v": S.V, "w": S.W, "p": S.P, "q": S.Q, "r": S.R, "phi": S.PHI,
+         "theta": S.THETA, "psi": S.PSI, "north": S.NORTH, "east": S.EAST, "h": S.H,
+         "elevator": S.DE, "rudder": S.DR}
+_STATE_OUTPUTS = (("north", S.NORTH, "m", "position north of home, NED"),
+                  ("east", S.EAST, "m", "position east of home, NED"),
+                  ("h", S.H, "m", "altitude above home (= -down)"),
+                  ("u", S.U, "m/s", "body-x velocity relative to NED, body axes"),
+                  ("v", S.V, "m/s", "body-y velocity relative to NED, body axes"),
+                  ("w", S.W, "m/s", "body-z velocity relative to NED, body axes"),
+                  ("p", S.P, "rad/s", "roll rate, body axes"),
+                  ("q", S.Q, "rad/s", "pitch rate, body axes"),
+                  ("r", S.R, "rad/s", "yaw rate, body axes"),
+                  ("phi", S.PHI, "rad", "roll angle, 3-2-1 Euler"),
+                  ("theta", S.THETA, "rad", "pitch angle, 3-2-1 Euler"),
+                  ("psi", S.PSI, "rad", "yaw angle, 3-2-1 Euler, clockwise from north"),
+                  ("elevator", S.DE, "rad", "elevator servo position"),
+                  ("rudder", S.DR, "rad", "rudder servo position (positive: nose right)"))
+
+
+class MavPlantSlave(MavFmuBase):
+    """Nonlinear 6-DOF 150 mm MAV with servos, actuator limits and a 1 Hz GPS."""
+
+    description = ("150 mm MAV (Harikumar et al.): nonlinear 6-DOF rigid body, coupled "
+                   "aerodynamics with propeller torque, gyroscopic and slipstream effects, "
+                   "second-order servos, actuator limits, GPS held between fixes")
+    default_step_size = 0.02
+    can_handle_variable_step = True
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, unit, desc in (("elevator_cmd", "rad", "elevator servo command"),
+                                 ("rudder_cmd", "rad", "rudder servo command (+ nose right)"),
+                                 ("thrust_cmd", "N", "thrust command")):
+            self.add_real(name, "input", unit, desc, start=PAPER_INITIAL.get(
+                name[:-4], 0.231 if name == "thrust_cmd" else 0.0))
+        for name in ("wind_north", "wind_east", "wind_down"):
+            self.add_real(name, "input", "m/s", f"steady wind {name[5:]}, relative to NED",
+                          start=0.0)
+        for name, _slot, unit, desc in _STATE_OUTPUTS:
+            self.add_real(name, "output", unit, desc, start=PAPER_INITIAL[name])
+        self.add_real("airspeed", "output", "m/s", "airspeed Va", start=8.0)
+        self.add_real("alpha", "output", "rad", "angle of attack", start=0.2286)
+        self.add_real("beta", "output", "rad", "sideslip angle", start=-0.0532)
+        self.add_real("thrust", "output", "N", "applied (saturated) thrust", start=0.231)
+        self.add_real("gps_north", "output", "m", "GPS north, held between fixes", start=0.0)
+        self.add_real("gps_east", "output", "m", "GPS east, held between fixes", start=0.0)
+        for name in ("elevator", "rudder", "thrust"):
+            self.add_real(f"sat_time_{name}", "output", "s",
+                          f"time with the {name} command beyond its limit", start=0.0)
+        for key, value in PAPER_INITIAL.items():
+            self.add_real(f"init_{key}", "parameter", _INIT_UNITS[key],
+                          f"initial {key} (default: the paper's initial conditions)",
+                          start=value)
+        self.add_real("gps_period", "parameter", "s", "GPS sample period", start=1.0)
+        self.add_real("substep", "parameter", "s", "RK4 integration substep (at most)",
+                      start=0.005)
+        self.add_string("param_file", "parameter",
+                        "plant data file; empty: the packaged mav150.toml", start="")
+        self._params = None
+        self._x: list[float] = []
+        self._n = 0  # substeps taken since t0
+        self._t0 = 0.0
+
+    # -------------------------------------------------------------- FMI hooks
+    def setup(self, t0: float) -> None:
+        self._t0 = t0
+
+    def exit_initialization(self) -> None:
+        self._params = load_params(self.param_file or None)
+        x = [0.0] * N_STATES
+        for key, slot in _SLOT.items():
+            value = getattr(self, f"init_{key}")
+            if not math.isfinite(value):
+                raise InputError(f"parameter 'init_{key}' must be finite, got {value!r}")
+            x[slot] = value
+        for name in ("gps_period", "substep"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"parameter '{name}' must be a positive number of s, "
+                                 f"got {value!r}")
+        self._gps_every = round(self.gps_period / self.substep)
+        if abs(self._gps_every * self.substep - self.gps_period) > 1e-9 * self.gps_period:
+            raise InputError(f"parameter 'gps_period' = {self.gps_period} s must be an "
+                             f"integer multiple of 'substep' = {self.substep} s")
+        self._x = x
+        self._n = 0
+        self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
+        self.sat_time_elevator = self.sat_time_rudder = self.sat_time_thrust = 0.0
+        self._publish(self._inputs())
+
+    def step(self, t: float, dt: float) -> bool:
+        u = self._inputs()
+        for name, value in zip(("elevator_cmd", "rudder_cmd", "thrust_cmd", "wind_north",
+                                "wind_east", "wind_down"), u, strict=True):
+            if not math.isfinite(value):
+                raise InputError(f"input '{name}' is not finite ({value!r}) at t = {t:.4f} s")
+        p = self._params
+        n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
+        h = dt / n_sub
+        x = self._x
+        for _ in range(n_sub):
+            x = rk4_step(x, u, h, p)
+            self._n += 1
+            if self._n % self._gps_every == 0:
+                self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
+        if not all(math.isfinite(v) for v in x):
+            raise FloatingPointError(f"plant state became non-finite at t = {t + dt:.4f} s")
+        self._x = x
+        de, dr, th = saturate_inputs(u, p)
+        if de != u[0]:
+            self.sat_time_elevator += dt
+        if dr != u[1]:
+            self.sat_time_rudder += dt
+        if th != u[2]:
+            self.sat_time_thrust += dt
+        self._publish(u)
+        return True
+
+    # -------------------------------------------------------------- helpers
+    def _inputs(self) -> tuple[float, ...]:
+        return (self.elevator_cmd, self.rudder_cmd, self.thrust_cmd, self.wind_north,
+                self.wind_east, self.wind_down)
+
+    def _publish(self, u) -> None:
+        x = self._x
+        for name, slot, _unit, _desc in _STATE_OUTPUTS:
+            setattr(self, name, x[slot])
+        _, _, _, va, alpha, beta = air_data(x[S.U], x[S.V], x[S.W], x[S.PHI], x[S.THETA],
+                                            x[S.PSI], u[3], u[4], u[5])
+        self.airspeed, self.alpha, self.beta = va, alpha, beta
+        self.thrust = saturate_inputs(u, self._params)[2]
+
+    def snapshot(self) -> dict:
+        return {"x": list(self._x), "n": self._n, "gps": [self.gps_north, self.gps_east],
+                "sat": [self.sat_time_elevator, self.sat_time_rudder, self.sat_time_thrust],
+                "gps_every": self._gps_every, "param_file": self.param_file}
+
+    def restore(self, state: dict) -> None:
+        if self._params is None:
+            self._params = load_params(state["param_file"] or None)
+        self._x = [float(v) for v in state["x"]]
+        self._n = int(state["n"])
+        self._gps_every = int(state["gps_every"])
+        self.gps_north, self.gps_east = state["gps"]
+        self.sat_time_elevator, self.sat_time_rudder, self.sat_time_thrust = state["sat"]
+        self._publish(self._inputs())

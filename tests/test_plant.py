@@ -1,0 +1,165 @@
+"""Plant model tests: data file, trim, linearisation, modes, integration accuracy.
+
+References: the paper's table of initial conditions (straight trim) and its open-loop pole
+table (8 m/s, 0.8 rad/s turn, 1 m/s climb); analytic identities; scipy's solve_ivp (DOP853,
+rtol 1e-11) as an independent integrator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from plant.cli import PAPER_TRIM, open_loop_report
+from plant.dynamics import airframe_derivatives, derivatives
+from plant.integrate import integrate
+from plant.linearize import linearize
+from plant.params import ParameterFileError, load_params, params_from_dict
+from plant.state import N_INPUTS, I, S
+from plant.trim import trim
+
+P = load_params()
+
+
+@pytest.fixture(scope="module")
+def straight():
+    return trim(P, 8.0)
+
+
+@pytest.fixture(scope="module")
+def turn():
+    return trim(P, 8.0, 0.8, 1.0)
+
+
+# ---------------------------------------------------------------- data file
+def _doc():
+    import tomllib
+    from pathlib import Path
+
+    import plant.params as pp
+    return tomllib.loads(Path(pp.__file__).with_name("data").joinpath("mav150.toml").read_text())
+
+
+@pytest.mark.parametrize("mutate, fragment", [
+    (lambda d: d["aero"].update(CL_bogus={"value": 1.0, "unit": "1", "source": "x"}),
+     "aero.CL_bogus': unknown key"),
+    (lambda d: d["aero"].pop("CL0"), "missing key 'aero.CL0'"),
+    (lambda d: d["aero"]["CL0"].update(value=float("nan")), "aero.CL0': value must be finite"),
+    (lambda d: d["mass"]["mass"].update(unit="g"), "unit must be 'kg'"),
+    (lambda d: d["mass"]["mass"].pop("source"), "mass.mass': missing 'source'"),
+])
+def test_bad_data_file_names_the_key(mutate, fragment):
+    doc = _doc()
+    mutate(doc)
+    with pytest.raises(ParameterFileError, match=fragment.replace("(", r"\(")):
+        params_from_dict(doc, origin="mav150.toml")
+
+
+def test_inertia_is_realisable():
+    ixx, iyy, izz, ixz = P.inertia
+    assert ixx + iyy >= izz and iyy + izz >= ixx and izz + ixx >= iyy  # triangle inequalities
+    assert np.all(np.linalg.eigvalsh(np.array([[ixx, 0, -ixz], [0, iyy, 0], [-ixz, 0, izz]])) > 0)
+
+
+# ---------------------------------------------------------------- trim
+def test_straight_trim_matches_paper_table(straight):
+    """Paper, table of initial conditions; tolerances of the plant issue's targets."""
+    tol = {"alpha": 0.005, "theta": 0.005, "beta": 0.005, "phi": 0.005, "elevator": 0.01,
+           "rudder": 0.01, "thrust": 0.005, "u": 0.05, "v": 0.05, "w": 0.05}
+    for k, t in tol.items():
+        assert abs(getattr(straight, k) - PAPER_TRIM[k]) <= t, (k, getattr(straight, k))
+    for k in ("beta", "phi", "elevator", "rudder"):  # published signs
+        assert math.copysign(1, getattr(straight, k)) == math.copysign(1, PAPER_TRIM[k]), k
+
+
+@pytest.mark.parametrize("cond", [(8.0, 0.0, 0.0), (8.0, 0.8, 1.0), (7.0, 0.3, 0.0),
+                                  (9.0, -0.4, 0.5)])
+def test_trim_residual_vanishes(cond):
+    t = trim(P, *cond)
+    assert t.feasible and t.residual < 1e-9
+    d = airframe_derivatives(t.x, t.elevator, t.rudder, t.thrust, (0, 0, 0), P)
+    for s in (S.U, S.V, S.W, S.P, S.Q, S.R, S.PHI, S.THETA):
+        assert abs(d[s]) < 1e-8, s.name
+    assert d[S.PSI] == pytest.approx(cond[1], abs=1e-8)  # turn rate
+    assert d[S.H] == pytest.approx(cond[2], abs=1e-8)  # climb rate
+
+
+def test_trim_reports_limits():
+    """A turn too tight for the limits cannot be trimmed and says which control saturates."""
+    t = trim(P, 8.0, 2.5, 0.0)
+    assert not t.feasible and t.on_limits
+
+
+# ---------------------------------------------------------------- linearisation
+def test_linearisation_against_nonlinear_response(turn):
+    """A_c, B_c predict the nonlinear state rates of small perturbations (second order)."""
+    lm = linearize(P, turn)
+    rng = np.random.default_rng(1)
+    from plant.state import PAPER_STATES
+    f0 = np.array([airframe_derivatives(turn.x, turn.elevator, turn.rudder, turn.thrust,
+                                        (0, 0, 0), P)[s] for s in PAPER_STATES])
+    for eps in (1e-3, 1e-4):
+        dx = eps * rng.standard_normal(9)
+        du = eps * rng.standard_normal(3)
+        x = turn.x.copy()
+        for k, s in enumerate(PAPER_STATES):
+            x[s] += dx[k]
+        f = np.array([airframe_derivatives(x, turn.elevator + du[0], turn.rudder + du[1],
+                                           turn.thrust + du[2], (0, 0, 0), P)[s]
+                      for s in PAPER_STATES])
+        err = f - f0 - lm.A @ dx - lm.B @ du
+        assert np.max(np.abs(err)) < 200 * eps**2 * max(1, np.max(np.abs(f - f0)) / eps)
+
+
+def test_coupled_vs_decoupled_spiral(turn):
+    """Paper: the coupled A_c shows the unstable spiral, the decoupled A22 does not."""
+    rep = open_loop_report(P, turn)
+    coupled = rep["spiral"]["pole"]
+    decoupled = rep["decoupled_spiral"]["pole"]
+    assert coupled > 0.0
+    assert abs(coupled - decoupled) > 0.1
+    assert decoupled < 0.0
+
+
+def test_open_loop_modes_targets(turn):
+    """Targets of the plant issue against the paper's open-loop table."""
+    rep = open_loop_report(P, turn)
+    sp, ph = rep["short_period"], rep["phugoid"]
+    assert abs(sp["wn"] / 35.6 - 1) <= 0.10 and abs(sp["zeta"] - 0.285) <= 0.05
+    assert sp["lateral_share"] < 0.5  # longitudinally dominated
+    assert abs(ph["wn"] / 1.15 - 1) <= 0.10 and abs(ph["zeta"] - 0.219) <= 0.05
+    assert abs(rep["spiral"]["pole"] / 1.51 - 1) <= 0.25
+    assert 0.5 <= rep["roll_subsidence"]["pole"] / -2.44 <= 2.0
+    dr = rep["dutch_roll"]
+    assert dr["zeta"] > 0 and dr["lateral_share"] > 0.5
+
+
+# ---------------------------------------------------------------- integration
+def test_fixed_step_integration_matches_solve_ivp(straight):
+    """RK4 on the integer grid vs DOP853 (rtol 1e-11) over 2 s with a control doublet."""
+    x0 = np.array(straight.x)
+    x0[S.PHI] += 0.02
+    u = np.zeros(N_INPUTS)
+    u[I.ELEVATOR_CMD], u[I.RUDDER_CMD], u[I.THRUST_CMD] = (straight.elevator - 0.05,
+                                                           straight.rudder + 0.05, 0.25)
+    ref = solve_ivp(lambda t, x: derivatives(t, x, u, P), (0, 2.0), x0, method="DOP853",
+                    rtol=1e-11, atol=1e-11)
+    def run(h):
+        x = x0.tolist()
+        for _ in range(100):
+            x = integrate(x, u, 0.02, h, P)
+        return np.abs(np.array(x) - ref.y[:, -1])
+
+    err, err_half = run(0.005), run(0.0025)
+    # budget at the FMU's default 5 ms substep: 5e-5 of each signal's scale (8 m/s, 1 rad,
+    # 1 rad/s, 16 m travelled; servo rates reach 10 rad/s)
+    scale = {S.U: 8, S.V: 8, S.W: 8, S.NORTH: 16, S.EAST: 16, S.H: 16, S.DE_DOT: 10,
+             S.DR_DOT: 10}
+    for s in S:
+        assert err[s] < 5e-5 * scale.get(s, 1.0), (s.name, err[s])
+    # and RK4 converges with order 4 (error / 16 when h / 2) on the largest errors
+    worst = int(np.argmax(err))
+    assert err[worst] / err_half[worst] > 2**3.5, (S(worst).name, err[worst], err_half[worst])

@@ -1,0 +1,70 @@
+"""The plant FMU built into a temporary folder, validated and stepped through fmpy.
+
+Reference: the in-process model (plant.integrate with the same substep) must agree to
+round-off; the FMU adds only variable copies. fmpy's validator is the conformance gate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fmikit_toys.host import hosted
+
+pytestmark = pytest.mark.integration
+
+
+def test_plant_fmu_validates_and_has_units(built_fmus):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+    path = built_fmus("MavPlant")
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    reals = [v for v in md.modelVariables if v.type == "Real"]
+    assert reals and all(v.unit for v in reals)
+    units = {v.name: v.unit for v in reals}
+    assert units["airspeed"] == "m/s" and units["phi"] == "rad" and units["thrust_cmd"] == "N"
+    assert md.defaultExperiment.stepSize == "0.02" or float(md.defaultExperiment.stepSize) == 0.02
+
+
+def test_plant_fmu_matches_in_process_model(built_fmus):
+    from plant.fmu import PAPER_INITIAL
+    from plant.integrate import integrate
+    from plant.params import load_params
+    from plant.state import N_INPUTS, N_STATES, S
+
+    with hosted(built_fmus("MavPlant")) as host:
+        fmu, vr = host.instantiate("plant"), host.vr
+        p = load_params()
+        x = [0.0] * N_STATES
+        for k, s in (("u", S.U), ("v", S.V), ("w", S.W), ("phi", S.PHI), ("theta", S.THETA),
+                     ("h", S.H), ("elevator", S.DE), ("rudder", S.DR)):
+            x[s] = PAPER_INITIAL[k]
+        names = ["north", "east", "h", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi",
+                 "gps_north", "gps_east"]
+        slots = [S.NORTH, S.EAST, S.H, S.U, S.V, S.W, S.P, S.Q, S.R, S.PHI, S.THETA, S.PSI]
+        gps = (0.0, 0.0)
+        for k in range(150):
+            cmd = [-0.2592 + 0.05 * np.sin(0.3 * k), 0.1255 - 0.04 * np.cos(0.2 * k), 0.231]
+            fmu.setReal([vr["elevator_cmd"], vr["rudder_cmd"], vr["thrust_cmd"]], cmd)
+            fmu.doStep(k * 0.02, 0.02)
+            u = [0.0] * N_INPUTS
+            u[:3] = cmd
+            x = integrate(x, u, 0.02, 0.005, p)
+            if (k + 1) % 50 == 0:  # 1 Hz GPS fix at t = 1, 2, 3 s
+                gps = (x[S.NORTH], x[S.EAST])
+            got = fmu.getReal([vr[n] for n in names])
+            want = [x[s] for s in slots] + list(gps)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12,
+                                       err_msg=f"step {k}")
+
+
+def test_plant_fmu_non_finite_input_reaches_the_log(built_fmus):
+    from fmpy.fmi1 import FMICallException
+    with hosted(built_fmus("MavPlant")) as host:
+        fmu = host.instantiate("plant")
+        host.set(fmu, "thrust_cmd", float("nan"))
+        with pytest.raises(FMICallException):
+            fmu.doStep(0.0, 0.02)
+    texts = [m[3] for m in host.messages]
+    assert any("thrust_cmd" in t and "not finite" in t for t in texts), texts
