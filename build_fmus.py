@@ -1,13 +1,14 @@
 """Build the mav-igc FMUs: `python build_fmus.py --out fmus [--only NAME ...]`.
 
-A shim over `fmikit.buildall` (the same code as `mav-igc build`); bad input exits 2.
+A shim over `fmikit.buildall` (the same code as `mav-igc build`). Exit codes: 0 all
+built, 1 some FMU failed (one line each on stderr, the others are still built), 2 bad input.
 """
 
 import argparse
 import sys
 
 from fmikit.buildall import add_arguments_build, run_build
-from fmikit.errors import InputError, MavIgcError
+from fmikit.errors import InputError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,9 +20,6 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"build_fmus: error: {exc}", file=sys.stderr)
         return 2
-    except MavIgcError as exc:
-        print(f"build_fmus: error: {exc}", file=sys.stderr)
-        return 1
 
 
 if __name__ == "__main__":

@@ -148,3 +148,24 @@ def test_same_fmu_extracted_again_after_delete_still_loads(built_fmus):
         with hosted(path) as host:
             fmu = host.instantiate(f"run{run}", {"u": 1.0})
             assert _run(host, fmu, 0, 1)[0][1] == 2
+
+
+def test_messages_need_logging_enabled(built_fmus):
+    """pythonfmu drops all log messages unless loggingOn or fmi2SetDebugLogging(true)."""
+    from fmpy.fmi2 import FMU2Slave
+
+    with hosted(built_fmus(TOYLAG)) as host:
+        for name, enable in (("quiet", False), ("loud", True)):
+            fmu = FMU2Slave(guid=host.md.guid, unzipDirectory=host.dir,
+                            modelIdentifier="ToyLag", instanceName=name)
+            fmu.instantiate(loggingOn=False, callbacks=host.callbacks)
+            host.instances.append(fmu)
+            if enable:
+                fmu.setDebugLogging(True, [])
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            host.set(fmu, "fail_at", 0.0)
+            fmu.exitInitializationMode()
+            with pytest.raises(FMICallException, match="status 2"):
+                fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
+    assert {m[0] for m in host.messages} == {"loud"}

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Iterable
 from pathlib import Path
 
 from fmikit.build import FmuSpec, build_fmu
-from fmikit.errors import InputError
+from fmikit.errors import FmuBuildError, InputError
 
 __all__ = ["SPECS", "add_arguments_build", "build_all", "run_build"]
 
@@ -53,7 +54,19 @@ def add_arguments_build(parser: argparse.ArgumentParser) -> None:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    """Build and print one line per FMU: name, path, size [kB]. Returns the exit code."""
-    for path in build_all(args.out, args.only):
-        print(f"{path.stem:<20} {path}  {path.stat().st_size / 1024:.0f} kB")
-    return 0
+    """Build each FMU, printing one line per FMU: name, path, size [kB].
+
+    A failing FMU is reported on stderr in one line and the others are still built,
+    so one unfinished component does not block the rest. Exit code 1 if any failed.
+    """
+    names = args.only or list(SPECS)
+    failed = []
+    for name in names:
+        try:
+            (path,) = build_all(args.out, [name])
+        except FmuBuildError as exc:
+            failed.append(name)
+            print(f"{name:<20} FAILED: {exc}", file=sys.stderr)
+            continue
+        print(f"{name:<20} {path}  {path.stat().st_size / 1024:.0f} kB")
+    return 1 if failed else 0

@@ -33,18 +33,18 @@ class Host:
                 return b.decode() if b is not None else ""
             self.messages.append((text(instance), status, text(category), text(message)))
 
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._callbacks))  # formats the printf-style message
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self.callbacks))  # formats the printf-style message
         self.instances: list[FMU2Slave] = []
 
     def instantiate(self, name: str, start: dict | None = None) -> FMU2Slave:
         """Instantiate, set start values (Real/Integer/Boolean by name), initialise at t=0."""
         fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        fmu.instantiate(loggingOn=True, callbacks=self._callbacks)
+        fmu.instantiate(loggingOn=True, callbacks=self.callbacks)
         self.instances.append(fmu)
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
