@@ -163,3 +163,29 @@ def test_fixed_step_integration_matches_solve_ivp(straight):
     # and RK4 converges with order 4 (error / 16 when h / 2) on the largest errors
     worst = int(np.argmax(err))
     assert err[worst] / err_half[worst] > 2**3.5, (S(worst).name, err[worst], err_half[worst])
+
+
+def test_open_loop_from_paper_initial_conditions_spirals_out():
+    """Paper's initial conditions, trim inputs held: stays within 0.01 rad for >= 0.5 s
+    (plant issue target), then the unstable coupled spiral rolls it into a dive. The issue's
+    2-4 s to 0.3 rad bank is NOT met (measured ~8 s, see src/plant/README.md); this test
+    checks the met part and the direction of the divergence, not that timing."""
+    from plant.fmu import PAPER_INITIAL
+    from plant.state import N_STATES
+    x = [0.0] * N_STATES
+    for k, s in (("u", S.U), ("v", S.V), ("w", S.W), ("phi", S.PHI), ("theta", S.THETA),
+                 ("h", S.H), ("elevator", S.DE), ("rudder", S.DR)):
+        x[s] = PAPER_INITIAL[k]
+    u = [0.0] * N_INPUTS
+    u[:3] = [-0.2592, 0.1255, 0.231]
+    x0, t_dev, t_bank = list(x), None, None
+    for k in range(1, 601):
+        x = integrate(x, u, 0.02, 0.005, P)
+        dev = max(abs(x[s] - x0[s]) for s in (S.PHI, S.THETA))
+        if t_dev is None and dev > 0.01:
+            t_dev = k * 0.02
+        if abs(x[S.PHI]) > 0.3:
+            t_bank = k * 0.02
+            break
+    assert t_dev is not None and t_dev >= 0.5
+    assert t_bank is not None and x[S.THETA] < x0[S.THETA]  # spiral dive: nose drops
