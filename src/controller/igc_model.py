@@ -1,0 +1,301 @@
+"""The 15-state integrated guidance and control (IGC) model of the paper, section IV.
+
+X_I = [u, w, q, theta, h, v, p, r, phi, x1, x2, de, de_dot, dr, dr_dot]   (eq. state13)
+U_I = [elevator servo command, rudder servo command, thrust]                 [rad, rad, N]
+Y_I = [q, theta, h, p, r, phi, x1]                                          (eq. yigc1)
+
+Guidance states (Theorem I, eqs. x31, x41):  x1 = d (miss distance, m), x2 = d-dot (m/s),
+    x1' = x2,    x2' = (N - 1) a_c,
+    a_c = Va (psi-dot + beta-dot)                                            (eq. acc12)
+    psi-dot  = (q sin phi + r cos phi) sec theta                             (eq. psieq)
+    beta-dot = (p w - r u + g cos theta sin phi + Y_a / m) / Va              (eq. betaeq)
+    Y_a = Qbar S C_y(beta, p, r, rudder)                                     (eqs. sforce1-2)
+a_c is linearised about the trim by central finite differences of this nonlinear
+expression in the 9 rigid-body states and the rudder deflection.
+
+Servos (paper, elevator and rudder): delta / delta_cmd = 2367 / (s^2 + 72.22 s + 2367).
+
+Everything is a deviation from the trim (the paper's tilde variables). SI units, radians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+__all__ = [
+    "XI",
+    "UI",
+    "YI",
+    "X9",
+    "SERVO_WN2",
+    "SERVO_2ZWN",
+    "GRAVITY",
+    "SideForceModel",
+    "TrimPoint",
+    "IgcModel",
+    "trim_point_from",
+    "lateral_acceleration",
+    "build_igc_model",
+]
+
+GRAVITY = 9.80665  # m/s^2, standard gravity
+SERVO_WN2 = 2367.0  # 1/s^2, paper: servo s^2 + 72.22 s + 2367
+SERVO_2ZWN = 72.22  # 1/s, paper
+
+
+class X9(IntEnum):
+    """Slots of the paper's 9-state rigid-body model X (eq. Lintable1)."""
+
+    U = 0
+    W = 1
+    Q = 2
+    THETA = 3
+    H = 4
+    V = 5
+    P = 6
+    R = 7
+    PHI = 8
+
+
+class XI(IntEnum):
+    """Slots of the 15-state IGC model X_I (eq. state13)."""
+
+    U = 0
+    W = 1
+    Q = 2
+    THETA = 3
+    H = 4
+    V = 5
+    P = 6
+    R = 7
+    PHI = 8
+    X1 = 9  # miss distance d [m]
+    X2 = 10  # d-dot [m/s]
+    DE = 11  # elevator servo position [rad]
+    DE_DOT = 12  # elevator servo rate [rad/s]
+    DR = 13  # rudder servo position [rad]
+    DR_DOT = 14  # rudder servo rate [rad/s]
+
+
+class UI(IntEnum):
+    """Slots of U_I: servo commands and thrust."""
+
+    ELEVATOR_CMD = 0  # rad
+    RUDDER_CMD = 1  # rad
+    THRUST = 2  # N
+
+
+class YI(IntEnum):
+    """Slots of the measured output Y_I (eq. yigc1)."""
+
+    Q = 0  # rad/s
+    THETA = 1  # rad
+    H = 2  # m
+    P = 3  # rad/s
+    R = 4  # rad/s
+    PHI = 5  # rad
+    X1 = 6  # miss distance [m]
+
+
+Y_FROM_X = (XI.Q, XI.THETA, XI.H, XI.P, XI.R, XI.PHI, XI.X1)
+
+
+@dataclass(frozen=True)
+class SideForceModel:
+    """Side force Y_a = Qbar S C_y with C_y = Cy_beta beta + (b/2Va)(Cy_p p + Cy_r r) + Cy_dr dr.
+
+    Used only when the plant does not provide its own side-force function. Defaults are
+    placeholders of the right order for a 150 mm MAV (mass 53 g, S = 0.15 x 0.11 m^2);
+    replace by the plant's coefficients (`side_force_fn` in build_igc_model).
+    """
+
+    mass: float = 0.053  # kg, paper Table I
+    wing_area: float = 0.0165  # m^2, 0.15 m x 0.11 m (paper Table I)
+    span: float = 0.15  # m, paper Table I
+    air_density: float = 1.225  # kg/m^3, ISA sea level
+    cy_beta: float = -0.35  # 1/rad, placeholder
+    cy_p: float = 0.0  # 1/rad, placeholder
+    cy_r: float = 0.25  # 1/rad, placeholder
+    cy_dr: float = 0.15  # 1/rad, placeholder
+
+    def side_accel(self, u, v, w, p, r, rudder):
+        """Y_a / m [m/s^2] from body velocities [m/s], rates [rad/s], rudder [rad]."""
+        va = np.sqrt(u * u + v * v + w * w)
+        beta = np.arcsin(np.clip(v / va, -1.0, 1.0))
+        qbar = 0.5 * self.air_density * va * va
+        cy = (
+            self.cy_beta * beta
+            + self.cy_p * (0.5 * self.span / va) * p
+            + self.cy_r * (0.5 * self.span / va) * r
+            + self.cy_dr * rudder
+        )
+        return qbar * self.wing_area * cy / self.mass
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """The trim the IGC model is linearised about (SI, radians)."""
+
+    airspeed: float  # m/s
+    turn_rate: float  # rad/s
+    climb_rate: float  # m/s
+    u: float
+    v: float
+    w: float  # m/s body FRD
+    p: float
+    q: float
+    r: float  # rad/s
+    theta: float
+    phi: float  # rad
+    h: float = 0.0  # m
+    elevator: float = 0.0  # rad (servo position)
+    rudder: float = 0.0  # rad
+    thrust: float = 0.0  # N
+    on_limits: tuple = ()
+
+    def x9(self) -> np.ndarray:
+        """Trim state in X9 order."""
+        x = np.zeros(9)
+        x[X9.U], x[X9.W], x[X9.Q], x[X9.THETA], x[X9.H] = self.u, self.w, self.q, self.theta, self.h
+        x[X9.V], x[X9.P], x[X9.R], x[X9.PHI] = self.v, self.p, self.r, self.phi
+        return x
+
+    def y_trim(self) -> np.ndarray:
+        """Trim value of Y_I (x1 trim = 0 m)."""
+        return np.array([self.q, self.theta, self.h, self.p, self.r, self.phi, 0.0])
+
+    def u_trim(self) -> np.ndarray:
+        """Trim value of U_I [rad, rad, N]."""
+        return np.array([self.elevator, self.rudder, self.thrust])
+
+    def to_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else float(v)) for k, v in self.__dict__.items()}
+
+
+def trim_point_from(trim, turn_rate: float | None = None, climb_rate: float | None = None):
+    """Convert a `plant.trim.TrimResult` (or any object with its fields) to a TrimPoint."""
+    h = 0.0
+    x = getattr(trim, "x", None)
+    if x is not None and len(x) > 4:
+        h = float(x[4])
+    tr = getattr(trim, "turn_rate", turn_rate)
+    cr = getattr(trim, "climb_rate", climb_rate)
+    return TrimPoint(
+        airspeed=float(trim.airspeed),
+        turn_rate=float(tr if tr is not None else 0.0),
+        climb_rate=float(cr if cr is not None else 0.0),
+        u=float(trim.u),
+        v=float(trim.v),
+        w=float(trim.w),
+        p=float(trim.p),
+        q=float(trim.q),
+        r=float(trim.r),
+        theta=float(trim.theta),
+        phi=float(trim.phi),
+        h=h,
+        elevator=float(trim.elevator),
+        rudder=float(trim.rudder),
+        thrust=float(trim.thrust),
+        on_limits=tuple(getattr(trim, "on_limits", ()) or ()),
+    )
+
+
+SideForceFn = Callable[[np.ndarray, float], float]  # (x9, rudder [rad]) -> Y_a/m [m/s^2]
+
+
+def lateral_acceleration(x9: np.ndarray, rudder: float, side_accel: SideForceFn) -> float:
+    """a_c = Va (psi-dot + beta-dot) [m/s^2] (eqs. acc12, psieq, betaeq).
+
+    x9: rigid-body state (total values, X9 order); rudder: servo position [rad];
+    side_accel(x9, rudder): Y_a / m [m/s^2].
+    """
+    u, w, q, th = x9[X9.U], x9[X9.W], x9[X9.Q], x9[X9.THETA]
+    v, p, r, ph = x9[X9.V], x9[X9.P], x9[X9.R], x9[X9.PHI]
+    va = np.sqrt(u * u + v * v + w * w)
+    psi_dot = (q * np.sin(ph) + r * np.cos(ph)) / np.cos(th)
+    beta_dot = (p * w - r * u + GRAVITY * np.cos(th) * np.sin(ph) + side_accel(x9, rudder)) / va
+    return float(va * (psi_dot + beta_dot))
+
+
+@dataclass(frozen=True)
+class IgcModel:
+    """Continuous linear IGC model dX_I/dt = A X_I + B U_I, Y_I = C X_I (deviations)."""
+
+    A: np.ndarray  # 15x15
+    B: np.ndarray  # 15x3
+    C: np.ndarray  # 7x15
+    trim: TrimPoint
+    nav_constant: float
+    ac_row: np.ndarray = field(repr=False)  # d a_c / d [x9, rudder] (10,)
+    states: tuple = tuple(s.name.lower() for s in XI)
+    inputs: tuple = ("elevator_cmd", "rudder_cmd", "thrust")
+    outputs: tuple = ("q", "theta", "h", "p", "r", "phi", "x1")
+
+
+def _default_side_accel(model: SideForceModel) -> SideForceFn:
+    def f(x9, rudder):
+        return model.side_accel(x9[X9.U], x9[X9.V], x9[X9.W], x9[X9.P], x9[X9.R], rudder)
+
+    return f
+
+
+def build_igc_model(
+    A9: np.ndarray,
+    B9: np.ndarray,
+    trim: TrimPoint,
+    nav_constant: float = 3.0,
+    side_accel: SideForceFn | None = None,
+    servo_wn2: float = SERVO_WN2,
+    servo_2zwn: float = SERVO_2ZWN,
+    fd_step: float = 1e-6,
+) -> IgcModel:
+    """Augment the 9-state plant (A9 9x9, B9 9x3 on [elevator, rudder, thrust]) to X_I.
+
+    nav_constant: N of the PPN law (paper N = 3). side_accel: Y_a/m as a function of
+    (x9 total, rudder [rad]); default the placeholder `SideForceModel()`.
+    """
+    A9 = np.asarray(A9, float)
+    B9 = np.asarray(B9, float)
+    if A9.shape != (9, 9) or B9.shape != (9, 3):
+        raise ValueError(f"plant model must be A 9x9, B 9x3; got {A9.shape}, {B9.shape}")
+    if side_accel is None:
+        side_accel = _default_side_accel(SideForceModel())
+    x0 = trim.x9()
+    d0 = trim.rudder
+    grad = np.zeros(10)
+    for i in range(10):
+        h = fd_step * max(1.0, abs(x0[i] if i < 9 else d0))
+        xp, xm = x0.copy(), x0.copy()
+        dp, dm = d0, d0
+        if i < 9:
+            xp[i] += h
+            xm[i] -= h
+        else:
+            dp += h
+            dm -= h
+        grad[i] = (lateral_acceleration(xp, dp, side_accel) - lateral_acceleration(xm, dm, side_accel)) / (
+            2 * h
+        )
+    n1 = nav_constant - 1.0
+    A = np.zeros((15, 15))
+    B = np.zeros((15, 3))
+    A[:9, :9] = A9
+    A[:9, XI.DE] = B9[:, 0]
+    A[:9, XI.DR] = B9[:, 1]
+    B[:9, UI.THRUST] = B9[:, 2]
+    A[XI.X1, XI.X2] = 1.0
+    A[XI.X2, :9] = n1 * grad[:9]
+    A[XI.X2, XI.DR] = n1 * grad[9]
+    for pos, rate, cmd in ((XI.DE, XI.DE_DOT, UI.ELEVATOR_CMD), (XI.DR, XI.DR_DOT, UI.RUDDER_CMD)):
+        A[pos, rate] = 1.0
+        A[rate, pos] = -servo_wn2
+        A[rate, rate] = -servo_2zwn
+        B[rate, cmd] = servo_wn2
+    C = np.zeros((7, 15))
+    for i, s in enumerate(Y_FROM_X):
+        C[i, s] = 1.0
+    return IgcModel(A=A, B=B, C=C, trim=trim, nav_constant=nav_constant, ac_row=grad)

@@ -1,0 +1,495 @@
+"""Discrete static-output-feedback H-infinity synthesis of the IGC gain F_d (paper sec. IV-A).
+
+Generalised plant (paper Fig. "H-infinity control architecture", eqs. cplant1-cplant5):
+    exogenous  w = Y_r = [h_r, x1_r]                       (m, m)
+    control    u = U_I = [elevator cmd, rudder cmd, thrust] (rad, rad, N)
+    E  = Y_r - Y1,  Y1 = [h, x1]
+    Z1 = W1 E (low-pass), Z2 = W2 Y1 (high-pass), Z3 = W3 U_I (constant)
+    Y_d = Y_I - S_r Y_r  (the 7 measured outputs minus the references on h and x1;
+          E enters the gain with the sign flipped so that F_d acts on Y_I as deployed)
+Discretised with zero-order hold at T = 0.02 s. Law U = F Y_d (eq. igclaw), F 3x7.
+
+LMI (paper eq. lmi1) extended with the discrete bounded-real lemma in the same slack form
+(de Oliveira, Bernussou and Geromel 1999):
+    [[P,        0,        A_cl' N',      C_cl'],
+     [0,        gamma I,  B_cl' N',      D_cl'],
+     [N A_cl,   N B_cl,   N + N' - P,    0    ],
+     [C_cl,     D_cl,     0,             gamma I]] > 0
+with A_cl = A + Bu F Cy, B_cl = Bw + Bu F Dyw, C_cl = Cz + Dzu F Cy, D_cl = Dzw + Dzu F Dyw.
+It implies P > 0, rho(A_cl) < 1 and ||T_zw||_inf < gamma (drop the 2nd and 4th block rows and
+columns and it is the paper's LMI).
+
+Slack structure (what makes it an LMI): N is a free 19x19 decision matrix constrained by
+    N Bu = Bu M,     M = diag(m_1, m_2, m_3) fixed (chosen by the GA),
+so N Bu F = Bu M F = Bu L with L = M F linear, and F = M^-1 L keeps C_cl linear in L.
+The GA (scipy differential_evolution, the paper's "GA") searches log10 m_i and a W3 scale.
+Then an alternating refinement: with F fixed, solve for (P, N) unstructured (certificate);
+with that N fixed, solve the LMI for (P, F, gamma) -- the paper's exact step (N_d fixed,
+solve for P_d, F_d) -- repeated while gamma decreases and the damping index does not worsen.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from controller.igc_model import XI, YI, IgcModel
+from controller.modes import mode_summary
+from controller.weights import Weights, weight_state_space
+
+__all__ = [
+    "SAMPLE_PERIOD",
+    "GeneralisedPlant",
+    "SynthesisResult",
+    "generalised_plant",
+    "discretize",
+    "closed_loop",
+    "hinf_norm_discrete",
+    "damping_index",
+    "solve_structured_lmi",
+    "solve_lmi_fixed_n",
+    "certificate_fixed_f",
+    "ga_stabilising_gain",
+    "design",
+    "balance",
+]
+
+log = logging.getLogger(__name__)
+SAMPLE_PERIOD = 0.02  # s, paper: controller sampling time
+
+
+def discretize(A, B, dt):
+    """Zero-order-hold discretisation of (A, B) [dt in s]."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+@dataclass(frozen=True)
+class GeneralisedPlant:
+    """Discrete generalised plant x+ = A x + Bw w + Bu u, z = Cz x + Dzw w + Dzu u, y = Cy x + Dyw w."""
+
+    A: np.ndarray
+    Bw: np.ndarray
+    Bu: np.ndarray
+    Cz: np.ndarray
+    Dzw: np.ndarray
+    Dzu: np.ndarray
+    Cy: np.ndarray
+    Dyw: np.ndarray
+    dt: float
+    n_plant: int = 15
+
+
+def generalised_plant(model: IgcModel, weights: Weights, dt: float = SAMPLE_PERIOD,
+                      tracked=(YI.H, YI.X1)) -> GeneralisedPlant:
+    """Build and discretise (ZOH) the paper's weighted generalised plant."""
+    Ap, Bp, Cp = model.A, model.B, model.C
+    n = Ap.shape[0]
+    C1 = Cp[list(tracked)]
+    (a1, b1, c1, d1), (a2, b2, c2, d2) = weight_state_space(weights)
+    nw1, nw2 = a1.shape[0], a2.shape[0]
+    N = n + nw1 + nw2
+    A = np.zeros((N, N))
+    Bw = np.zeros((N, 2))
+    Bu = np.zeros((N, 3))
+    A[:n, :n] = Ap
+    Bu[:n] = Bp
+    # W1 driven by E = w - C1 x
+    A[n:n + nw1, :n] = -b1 @ C1
+    A[n:n + nw1, n:n + nw1] = a1
+    Bw[n:n + nw1] = b1
+    # W2 driven by Y1 = C1 x
+    A[n + nw1:, :n] = b2 @ C1
+    A[n + nw1:, n + nw1:] = a2
+    k3 = np.diag(weights.w3_gain)
+    Cz = np.zeros((2 + 2 + 3, N))
+    Dzw = np.zeros((7, 2))
+    Dzu = np.zeros((7, 3))
+    Cz[0:2, n:n + nw1] = c1
+    Dzw[0:2] = d1
+    Cz[2:4, :n] = d2 @ C1
+    Cz[2:4, n + nw1:] = c2
+    Dzu[4:7] = k3
+    Cy = np.zeros((7, N))
+    Cy[:, :n] = Cp
+    Dyw = np.zeros((7, 2))
+    for j, yi in enumerate(tracked):
+        Dyw[yi, j] = -1.0
+    Ad, Bd = discretize(A, np.hstack([Bw, Bu]), dt)
+    return GeneralisedPlant(Ad, Bd[:, :2], Bd[:, 2:], Cz, Dzw, Dzu, Cy, Dyw, dt, n)
+
+
+def closed_loop(g: GeneralisedPlant, F: np.ndarray):
+    """Discrete closed loop (A_cl, B_cl, C_cl, D_cl) of the generalised plant with u = F y."""
+    Acl = g.A + g.Bu @ F @ g.Cy
+    Bcl = g.Bw + g.Bu @ F @ g.Dyw
+    Ccl = g.Cz + g.Dzu @ F @ g.Cy
+    Dcl = g.Dzw + g.Dzu @ F @ g.Dyw
+    return Acl, Bcl, Ccl, Dcl
+
+
+def hinf_norm_discrete(A, B, C, D, dt, n_freq=4000):
+    """H-infinity norm of a discrete system by a dense sweep of the unit circle (+ refinement).
+
+    Returns (norm, omega_peak [rad/s]). Infinite if the system is not Schur stable.
+    """
+    if np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
+        return float("inf"), float("nan")
+    wN = np.pi / dt
+    w = np.concatenate([[0.0], np.logspace(-4, np.log10(wN), n_freq)])
+    n = A.shape[0]
+    eye = np.eye(n)
+
+    def sv(om):
+        z = np.exp(1j * om * dt)
+        G = C @ np.linalg.solve(z * eye - A, B) + D
+        return np.linalg.svd(G, compute_uv=False)[0]
+
+    vals = np.array([sv(om) for om in w])
+    k = int(np.argmax(vals))
+    lo, hi = w[max(k - 1, 0)], w[min(k + 1, len(w) - 1)]
+    fine = np.linspace(lo, hi, 200)
+    fv = np.array([sv(om) for om in fine])
+    j = int(np.argmax(fv))
+    return float(max(fv[j], vals[k])), float(fine[j] if fv[j] >= vals[k] else w[k])
+
+
+def plant_closed_loop_discrete(model: IgcModel, F: np.ndarray, dt: float = SAMPLE_PERIOD):
+    """Discrete 15-state closed loop A_d + B_d F C (the deployed loop, no weights)."""
+    Ad, Bd = discretize(model.A, model.B, dt)
+    return Ad + Bd @ F @ model.C
+
+
+def damping_index(modes: dict, zeta_min: float = 0.4) -> float:
+    """GA index (dimensionless, 0 = all targets met): short-period/Dutch-roll damping shortfall
+    below zeta_min, spiral/altitude poles not left of -0.05 1/s, other modes' damping < 0.2,
+    any complex pole's damping < 0.25, spectral radius above 0.9995."""
+    J = 3.0 * max(0.0, 0.25 - modes.get("min_zeta", 1.0))
+    for k in ("short_period", "dutch_roll"):
+        z = modes[k]["zeta"]
+        J += 10.0 * max(0.0, zeta_min - (z if np.isfinite(z) else -1.0))
+    for k in ("spiral", "altitude"):
+        p = modes[k]["pole"]
+        J += 5.0 * max(0.0, (p if np.isfinite(p) else 1.0) + 0.05)
+    for k in ("phugoid", "guidance", "elevator_servo", "rudder_servo"):
+        z = modes[k]["zeta"]
+        J += 3.0 * max(0.0, 0.2 - (z if np.isfinite(z) else -1.0))
+    J += 100.0 * max(0.0, modes["spectral_radius"] - 0.9995)
+    return J
+
+
+class _LmiProblem:
+    """The structured-slack LMI compiled once (DPP) with M and M^-1 as parameters."""
+
+    def __init__(self, g: GeneralisedPlant, eps: float = 1e-7, f_bound: float | None = None):
+        import cvxpy as cp
+
+        self.cp = cp
+        self.g = g
+        n = g.A.shape[0]
+        nw = g.Bw.shape[1]
+        nz = g.Cz.shape[0]
+        nu, ny = g.Bu.shape[1], g.Cy.shape[0]
+        self.P = cp.Variable((n, n), symmetric=True)
+        self.N = cp.Variable((n, n))
+        self.L = cp.Variable((nu, ny))
+        self.gam = cp.Variable(nonneg=True)
+        self.m = cp.Parameter(nu)
+        self.minv = cp.Parameter(nu)
+        Bu = g.Bu
+        NA = self.N @ g.A + Bu @ self.L @ g.Cy
+        NB = self.N @ g.Bw + Bu @ self.L @ g.Dyw
+        DzuMinv = g.Dzu @ cp.diag(self.minv)
+        Ccl = g.Cz + DzuMinv @ self.L @ g.Cy
+        Dcl = g.Dzw + DzuMinv @ self.L @ g.Dyw
+        Z = np.zeros
+        lmi = cp.bmat([
+            [self.P, Z((n, nw)), NA.T, Ccl.T],
+            [Z((nw, n)), self.gam * np.eye(nw), NB.T, Dcl.T],
+            [NA, NB, self.N + self.N.T - self.P, Z((n, nz))],
+            [Ccl, Dcl, Z((nz, n)), self.gam * np.eye(nz)],
+        ])
+        size = 2 * n + nw + nz
+        cons = [
+            0.5 * (lmi + lmi.T) >> eps * np.eye(size),
+            self.N @ Bu == Bu @ cp.diag(self.m),
+            self.P >> eps * np.eye(n),
+        ]
+        if f_bound is not None:
+            cons.append(cp.abs(self.L) <= f_bound)
+        self.prob = cp.Problem(cp.Minimize(self.gam), cons)
+
+    def solve(self, m: np.ndarray, solver: str = "CLARABEL"):
+        self.m.value = np.asarray(m, float)
+        self.minv.value = 1.0 / np.asarray(m, float)
+        return _solve(self.prob, solver, lambda: np.diag(1.0 / m) @ self.L.value, self.gam)
+
+
+def _solve(prob, solver, getF, gam):
+    cp = __import__("cvxpy")
+    order = [solver] + [s for s in ("CLARABEL", "SCS") if s != solver]
+    for s in order:
+        try:
+            prob.solve(solver=s, verbose=False)
+        except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
+            log.debug("solver %s failed: %s", s, exc)
+            continue
+        if prob.status in ("optimal", "optimal_inaccurate") and gam.value is not None:
+            F = getF()
+            if F is not None and np.all(np.isfinite(F)):
+                return F, float(gam.value), s, prob.status
+    return None, float("inf"), order[-1], prob.status
+
+
+def solve_lmi_fixed_n(g: GeneralisedPlant, N: np.ndarray, solver="CLARABEL", eps=1e-7):
+    """The paper's step: N_d fixed, solve the (now linear) LMI for P, F, gamma."""
+    import cvxpy as cp
+
+    n = g.A.shape[0]
+    nw, nz = g.Bw.shape[1], g.Cz.shape[0]
+    nu, ny = g.Bu.shape[1], g.Cy.shape[0]
+    P = cp.Variable((n, n), symmetric=True)
+    F = cp.Variable((nu, ny))
+    gam = cp.Variable(nonneg=True)
+    NA = N @ g.A + (N @ g.Bu) @ F @ g.Cy
+    NB = N @ g.Bw + (N @ g.Bu) @ F @ g.Dyw
+    Ccl = g.Cz + g.Dzu @ F @ g.Cy
+    Dcl = g.Dzw + g.Dzu @ F @ g.Dyw
+    Z = np.zeros
+    lmi = cp.bmat([
+        [P, Z((n, nw)), NA.T, Ccl.T],
+        [Z((nw, n)), gam * np.eye(nw), NB.T, Dcl.T],
+        [NA, NB, N + N.T - P, Z((n, nz))],
+        [Ccl, Dcl, Z((nz, n)), gam * np.eye(nz)],
+    ])
+    prob = cp.Problem(cp.Minimize(gam), [0.5 * (lmi + lmi.T) >> eps * np.eye(2 * n + nw + nz)])
+    return _solve(prob, solver, lambda: F.value, gam)
+
+
+def certificate_fixed_f(g: GeneralisedPlant, F: np.ndarray, solver="CLARABEL", eps=1e-7):
+    """F fixed: solve for (P, N) unstructured and gamma. Returns (N, gamma) or (None, inf)."""
+    import cvxpy as cp
+
+    n = g.A.shape[0]
+    nw, nz = g.Bw.shape[1], g.Cz.shape[0]
+    Acl, Bcl, Ccl, Dcl = closed_loop(g, F)
+    P = cp.Variable((n, n), symmetric=True)
+    N = cp.Variable((n, n))
+    gam = cp.Variable(nonneg=True)
+    Z = np.zeros
+    NA, NB = N @ Acl, N @ Bcl
+    lmi = cp.bmat([
+        [P, Z((n, nw)), NA.T, Ccl.T],
+        [Z((nw, n)), gam * np.eye(nw), NB.T, Dcl.T],
+        [NA, NB, N + N.T - P, Z((n, nz))],
+        [Ccl, Dcl, Z((nz, n)), gam * np.eye(nz)],
+    ])
+    prob = cp.Problem(cp.Minimize(gam), [0.5 * (lmi + lmi.T) >> eps * np.eye(2 * n + nw + nz)])
+    Nv, gv, _, _ = _solve(prob, solver, lambda: N.value, gam)
+    return Nv, gv
+
+
+def solve_structured_lmi(g: GeneralisedPlant, m: np.ndarray, solver="CLARABEL"):
+    """One structured-slack solve for given M = diag(m). Returns (F, gamma, solver, status)."""
+    return _LmiProblem(g).solve(np.asarray(m, float), solver)
+
+
+@dataclass
+class SynthesisResult:
+    """Outcome of `design`."""
+
+    F: np.ndarray  # 3x7 gain on Y_d = Y_I - references (the paper's F_d)
+    gamma: float  # H-infinity bound claimed by the last accepted LMI solve
+    gamma_sweep: float  # measured by the unit-circle frequency sweep (<= gamma)
+    N: np.ndarray  # slack N_d of the last accepted LMI solve (balanced coordinates)
+    weights: Weights
+    modes: dict
+    index: float
+    solver: str
+    status: str
+    seed: int
+    n_evaluations: int
+    elapsed_s: float
+    history: list = field(default_factory=list)
+
+
+def balance(g: GeneralisedPlant) -> GeneralisedPlant:
+    """Diagonal state scaling x = T xb (scipy matrix_balance) for LMI conditioning; F unchanged."""
+    from scipy.linalg import matrix_balance
+
+    _, (sc, _) = matrix_balance(g.A, permute=False, separate=True)
+    T, Ti = np.diag(sc), np.diag(1.0 / sc)
+    return GeneralisedPlant(Ti @ g.A @ T, Ti @ g.Bw, Ti @ g.Bu, g.Cz @ T, g.Dzw, g.Dzu, g.Cy @ T,
+                            g.Dyw, g.dt, g.n_plant)
+
+
+def _verified(g: GeneralisedPlant, F: np.ndarray, gamma: float, rtol: float = 1e-3) -> bool:
+    """Solver-independent check: Schur stable and swept H-infinity norm <= claimed gamma."""
+    Acl, Bcl, Ccl, Dcl = closed_loop(g, F)
+    if not np.isfinite(gamma) or np.max(np.abs(np.linalg.eigvals(Acl))) >= 1.0:
+        return False
+    gs, _ = hinf_norm_discrete(Acl, Bcl, Ccl, Dcl, g.dt, n_freq=1500)
+    return gs <= gamma * (1 + rtol) + 1e-9
+
+
+def _evaluate(model, g, F, zeta_min=0.4):
+    Acl = plant_closed_loop_discrete(model, F, g.dt)
+    modes = mode_summary(Acl, dt=g.dt)
+    return modes, damping_index(modes, zeta_min)
+
+
+def pole_region_penalty(Ad, Bd, C, F, dt, S=None, zeta_min=0.45, sigma_max=-0.05,
+                        radius_max=0.998):
+    """Smooth penalty (and gradient wrt F, times S elementwise) keeping every closed-loop pole
+    of Ad + Bd F C inside |z| < radius_max, with continuous equivalent s = ln(z)/dt to the
+    left of sigma_max [1/s] and, if oscillatory, damping >= zeta_min. Analytic eigenvalue
+    derivatives d lambda = l^H Bd dF C r / (l^H r)."""
+    from scipy.linalg import eig
+
+    Acl = Ad + Bd @ F @ C
+    ev, L, R = eig(Acl, left=True, right=True)
+    J = 1e-4 * float(np.sum((F / (S if S is not None else 1.0)) ** 2))
+    G = 2e-4 * F / (S if S is not None else 1.0) ** 2
+    for i, z in enumerate(ev):
+        l, r = L[:, i], R[:, i]
+        g = np.outer(np.conj(l) @ Bd, C @ r) / (np.conj(l) @ r)  # d z / d F
+        az = abs(z)
+        if az > radius_max:
+            J += 1e3 * (az - radius_max) ** 2
+            G += 2e3 * (az - radius_max) * np.real(np.conj(z) * g) / az
+        sp = np.log(z) / dt
+        ds = g / (z * dt)
+        if sp.real > sigma_max:
+            J += (sp.real - sigma_max) ** 2
+            G += 2 * (sp.real - sigma_max) * np.real(ds)
+        if abs(sp.imag) > 1e-6:
+            w = abs(sp)
+            zeta = -sp.real / w
+            if zeta < zeta_min:
+                # d zeta = -(Re ds)/w + Re(s) Re(conj(s) ds)/w^3
+                dz = -np.real(ds) / w + sp.real * np.real(np.conj(sp) * ds) / w**3
+                J += 10 * (zeta_min - zeta) ** 2
+                G += -20 * (zeta_min - zeta) * dz
+    if S is not None:
+        G = G * S
+    return J, G.ravel()
+
+
+# Column scales of the GA's search box for F (rad or N of command per unit of Y_I):
+# q [rad/s], theta [rad], h [m], p [rad/s], r [rad/s], phi [rad], x1 [m]
+GA_COLUMN_SCALE = np.array([0.5, 1.0, 0.2, 0.5, 0.5, 1.0, 0.1])
+GA_ROW_SCALE = np.array([1.0, 1.0, 0.5])  # elevator [rad], rudder [rad], thrust [N]
+
+
+def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
+                        zeta_min: float = 0.4, dt: float = SAMPLE_PERIOD,
+                        maxiter: int | None = None, popsize: int | None = None):
+    """Stage A (the paper's GA): differential evolution over the 21 entries of F (scaled box)
+    minimising damping_index of the labelled closed-loop modes (+ 1e-3 |F|^2 to keep the
+    gain small). Returns (F, index, n_evaluations)."""
+    from scipy.optimize import differential_evolution
+
+    Ad, Bd = discretize(model.A, model.B, dt)
+    S = np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE)
+
+    def cost(x):
+        F = x.reshape(3, 7) * S
+        Acl = Ad + Bd @ F @ model.C
+        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+        if r >= 1.0:
+            return 100.0 + 100.0 * r
+        return damping_index(mode_summary(Acl, dt=dt), zeta_min) + 1e-3 * float(x @ x)
+
+    # warm start (deterministic): L-BFGS on a smooth pole-region penalty with analytic
+    # eigenvalue derivatives, from zero and from seeded points; the DE then starts from it.
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+
+    def smooth(x):
+        return pole_region_penalty(Ad, Bd, model.C, x.reshape(3, 7) * S, dt, S)
+
+    x0, f0, nfev = np.zeros(21), cost(np.zeros(21)), 1
+    for k in range(3 if quick else 6):
+        start = rng.uniform(-0.02, 0.02, 21) if k == 0 else rng.uniform(-0.3, 0.3, 21)
+        r = minimize(smooth, start, jac=True, method="L-BFGS-B", bounds=[(-1.0, 1.0)] * 21,
+                     options={"maxiter": 300 if quick else 600})
+        nfev += r.nfev
+        fc = cost(r.x)
+        if fc < f0:
+            x0, f0 = r.x, fc
+    de = differential_evolution(
+        cost, [(-1.0, 1.0)] * 21, seed=seed, x0=x0,
+        maxiter=maxiter if maxiter is not None else (15 if quick else 150),
+        popsize=popsize if popsize is not None else (5 if quick else 10),
+        tol=1e-8, polish=False, init="sobol",
+    )
+    nfev += de.nfev
+    if f0 < de.fun:
+        return x0.reshape(3, 7) * S, f0, nfev
+    return de.x.reshape(3, 7) * S, float(de.fun), int(nfev)
+
+
+def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick: bool = False,
+           solver: str = "CLARABEL", zeta_min: float = 0.4, refine_steps: int | None = None,
+           index_tolerance: float = 1e-3, maxiter: int | None = None,
+           popsize: int | None = None) -> SynthesisResult:
+    """Full design: GA (stage A) -> LMI certificate (P, N_d | F) -> paper LMI (P, F, gamma | N_d),
+    alternating while gamma decreases and the damping index stays within index_tolerance of
+    its best. Deterministic for a given seed. quick: small GA and one refinement (< 30 s)."""
+    t0 = time.perf_counter()
+    weights = weights or Weights()
+    refine_steps = refine_steps if refine_steps is not None else (2 if quick else 6)
+    gp = generalised_plant(model, weights)
+    gb = balance(gp)
+    F, J0, nfev = ga_stabilising_gain(model, seed, quick, zeta_min, gp.dt, maxiter, popsize)
+    modes, J = _evaluate(model, gp, F, zeta_min)
+    history = [{"stage": "ga", "index": J, "evaluations": nfev}]
+    Nfix, gam = certificate_fixed_f(gb, F, solver)
+    s_used, st_used = solver, "certificate"
+    if Nfix is None or not _verified(gp, F, gam):
+        raise RuntimeError("LMI certificate failed for the GA gain (closed loop not certified)")
+    history.append({"stage": "certificate", "gamma": gam, "index": J})
+    best = (F, gam, Nfix, modes, J)
+    for _ in range(refine_steps):
+        F2, g2, s2, st2 = solve_lmi_fixed_n(gb, Nfix, solver)
+        if F2 is None:
+            break
+        m2, J2 = _evaluate(model, gp, F2, zeta_min)
+        # keep damping: step back toward the previous gain until the index is acceptable
+        lam = 1.0
+        while J2 > best[4] + index_tolerance and lam > 1e-3:
+            lam *= 0.5
+            F2 = best[0] + lam * (F2 - best[0])
+            m2, J2 = _evaluate(model, gp, F2, zeta_min)
+        N2, g2c = certificate_fixed_f(gb, F2, solver)
+        history.append({"stage": "refine", "gamma": g2c, "index": J2, "step": lam})
+        if (N2 is None or g2c >= best[1] - 1e-6 * max(1.0, best[1])
+                or not _verified(gp, F2, g2c)):
+            break
+        best = (F2, g2c, N2, m2, J2)
+        Nfix, s_used, st_used = N2, s2, st2
+    F, gam, Nfix, modes, J = best
+    Acl, Bcl, Ccl, Dcl = closed_loop(gp, F)
+    gsw, _ = hinf_norm_discrete(Acl, Bcl, Ccl, Dcl, gp.dt)
+    return SynthesisResult(
+        F=F, gamma=gam, gamma_sweep=gsw, N=Nfix, weights=weights, modes=modes, index=J,
+        solver=s_used, status=st_used, seed=seed, n_evaluations=nfev,
+        elapsed_s=time.perf_counter() - t0, history=history,
+    )
+
+
+def y_index(name: str) -> int:
+    """Column of F for a Y_I name (q, theta, h, p, r, phi, x1)."""
+    return int(YI[name.upper()])
+
+
+_ = XI  # re-exported slots are used by callers through controller.igc_model
