@@ -60,25 +60,22 @@ class Inertia:
         self.g8 = ixx / gam
 
 
-_INERTIA_CACHE: dict[int, tuple[PlantParams, Inertia]] = {}
-
-
 def _inertia(p: PlantParams) -> Inertia:
-    hit = _INERTIA_CACHE.get(id(p))
-    if hit is not None and hit[0] is p:
-        return hit[1]
-    inertia = Inertia(p)
-    if len(_INERTIA_CACHE) > 64:
-        _INERTIA_CACHE.clear()
-    _INERTIA_CACHE[id(p)] = (p, inertia)
-    return inertia
+    """The Gamma terms of `p`, computed once and kept on the (frozen) parameter object."""
+    try:
+        return p.__dict__["_inertia"]
+    except KeyError:
+        inertia = Inertia(p)
+        object.__setattr__(p, "_inertia", inertia)  # a cache, not a parameter
+        return inertia
 
 
 def _stall_blend(alpha: float, p: PlantParams) -> float:
     """Sigmoid sigma(alpha): 0 in the linear range, 1 past stall (Beard & McLain eq. 4.10)."""
     m, a0 = p.stall_sharpness, p.alpha_stall
-    e1 = math.exp(min(-m * (alpha - a0), 50.0))
-    e2 = math.exp(min(m * (alpha + a0), 50.0))
+    a1, a2 = -m * (alpha - a0), m * (alpha + a0)
+    e1 = math.exp(a1 if a1 < 50.0 else 50.0)
+    e2 = math.exp(a2 if a2 < 50.0 else 50.0)
     return (1.0 + e1 + e2) / ((1.0 + e1) * (1.0 + e2))
 
 
@@ -98,7 +95,8 @@ def air_data(u: float, v: float, w: float, phi: float, theta: float, psi: float,
     va = math.sqrt(u * u + v * v + w * w)
     if va < 1e-6:
         return u, v, w, va, 0.0, 0.0
-    return u, v, w, va, math.atan2(w, u), math.asin(max(-1.0, min(1.0, v / va)))
+    sb = v / va
+    return u, v, w, va, math.atan2(w, u), math.asin(sb if -1.0 < sb < 1.0 else (sb > 0) - (sb < 0))
 
 
 def propeller(thrust: float, v_axial: float, p: PlantParams) -> tuple[float, float]:
@@ -108,12 +106,17 @@ def propeller(thrust: float, v_axial: float, p: PlantParams) -> tuple[float, flo
     [rev/s]; Q = rho n^2 D^5 C_P(J) / (2 pi) [N m]. Returns (Omega [rad/s], Q [N m]).
     """
     d = p.prop_diameter
+    if v_axial < 0.0:
+        v_axial = 0.0
+    if thrust < 0.0:
+        thrust = 0.0
     a = p.rho_air * d**4 * p.prop_ct0
-    b = p.rho_air * d**3 * p.prop_ct1 * max(v_axial, 0.0)
-    n = (-b + math.sqrt(max(b * b + 4.0 * a * max(thrust, 0.0), 0.0))) / (2.0 * a)
+    b = p.rho_air * d**3 * p.prop_ct1 * v_axial
+    disc = b * b + 4.0 * a * thrust
+    n = (-b + math.sqrt(disc if disc > 0.0 else 0.0)) / (2.0 * a)
     if n <= 1e-9:
         return 0.0, 0.0
-    j = max(v_axial, 0.0) / (n * d)
+    j = v_axial / (n * d)
     cp = p.prop_cp0 + p.prop_cp1 * j + p.prop_cp2 * j * j
     q = p.rho_air * n * n * d**5 * cp / _TWO_PI
     return _TWO_PI * n, q
@@ -131,8 +134,9 @@ def forces_moments(va: float, alpha: float, beta: float, p_rate: float, q_rate: 
                    p: PlantParams) -> tuple[float, float, float, float, float, float]:
     """Aerodynamic + propulsive forces [N] and moments about the CG [N m], body axes.
 
-    Returns (Fx, Fy, Fz, L, M, N) without gravity and without the gyroscopic term
-    (that one needs the body rates and is added in the equations of motion).
+    Returns (Fx, Fy, Fz, L, M, N, Omega) without gravity and without the gyroscopic term
+    (that one needs the body rates and is added in the equations of motion); Omega is the
+    rotor speed [rad/s].
     """
     b, c = p.span, p.chord
     qbar_s = 0.5 * p.rho_air * va * va * p.area
@@ -142,10 +146,10 @@ def forces_moments(va: float, alpha: float, beta: float, p_rate: float, q_rate: 
     # propeller and slipstream (momentum theory)
     ca, sa = math.cos(alpha), math.sin(alpha)
     cb, sb = math.cos(beta), math.sin(beta)
-    _, q_prop = propeller(thrust, va * ca * cb, p)
+    omega, q_prop = propeller(thrust, va * ca * cb, p)
     disc = 0.25 * math.pi * p.prop_diameter**2
     if va > 1e-6:
-        ratio = 1.0 + 2.0 * max(thrust, 0.0) / (p.rho_air * disc * va * va)
+        ratio = 1.0 + 2.0 * (thrust if thrust > 0.0 else 0.0) / (p.rho_air * disc * va * va)
     else:
         ratio = 1.0
     eta_t = 1.0 + p.wash_tail * (ratio - 1.0)
@@ -178,7 +182,7 @@ def forces_moments(va: float, alpha: float, beta: float, p_rate: float, q_rate: 
     l_mom = qbar_s * b * cl_roll - p.prop_sense * q_prop
     m_mom = qbar_s * c * cm + p.thrust_z * thrust * ct_y
     n_mom = qbar_s * b * cn + p.prop_x * thrust * st_y
-    return fx, fy, fz, l_mom, m_mom, n_mom
+    return fx, fy, fz, l_mom, m_mom, n_mom, omega
 
 
 def airframe_derivatives(x, elevator: float, rudder: float, thrust: float,
@@ -188,12 +192,11 @@ def airframe_derivatives(x, elevator: float, rudder: float, thrust: float,
     Returns the derivatives of [u, w, q, theta, h, v, p, r, phi, psi, north, east] (the
     first 12 slots of S), so the linearisation can use servo outputs as inputs (paper eq. 1).
     """
-    u, w, q, theta, _h, v, pr, r, phi, psi = (x[S.U], x[S.W], x[S.Q], x[S.THETA], x[S.H],
-                                              x[S.V], x[S.P], x[S.R], x[S.PHI], x[S.PSI])
-    ur, vr, wr, va, alpha, beta = air_data(u, v, w, phi, theta, psi, *wind)
-    fx, fy, fz, l_mom, m_mom, n_mom = forces_moments(va, alpha, beta, pr, q, r, elevator,
-                                                     rudder, thrust, p)
-    omega, _ = propeller(thrust, ur, p)
+    # slots 0..9 are S.U, W, Q, THETA, H, V, P, R, PHI, PSI (plain unpacking: hot path)
+    u, w, q, theta, _h, v, pr, r, phi, psi = x[0:10]
+    _, _, _, va, alpha, beta = air_data(u, v, w, phi, theta, psi, wind[0], wind[1], wind[2])
+    fx, fy, fz, l_mom, m_mom, n_mom, omega = forces_moments(va, alpha, beta, pr, q, r,
+                                                            elevator, rudder, thrust, p)
     h_rotor = p.prop_sense * p.prop_inertia * omega
     m_mom -= r * h_rotor
     n_mom += q * h_rotor
@@ -220,10 +223,17 @@ def airframe_derivatives(x, elevator: float, rudder: float, thrust: float,
 
 
 def saturate_inputs(u, p: PlantParams) -> tuple[float, float, float]:
-    """Commands clipped to the actuator limits: (elevator, rudder, thrust)."""
-    de = min(max(u[I.ELEVATOR_CMD], p.elevator_min), p.elevator_max)
-    dr = min(max(u[I.RUDDER_CMD], p.rudder_min), p.rudder_max)
-    th = min(max(u[I.THRUST_CMD], p.thrust_min), p.thrust_max)
+    """Commands clipped to the actuator limits: (elevator, rudder, thrust).
+
+    u[0:3] are I.ELEVATOR_CMD, I.RUDDER_CMD, I.THRUST_CMD.
+    """
+    de, dr, th = u[0], u[1], u[2]
+    lo, hi = p.elevator_min, p.elevator_max
+    de = lo if de < lo else hi if de > hi else de
+    lo, hi = p.rudder_min, p.rudder_max
+    dr = lo if dr < lo else hi if dr > hi else dr
+    lo, hi = p.thrust_min, p.thrust_max
+    th = lo if th < lo else hi if th > hi else th
     return de, dr, th
 
 
@@ -238,12 +248,10 @@ def derivatives(t: float, x, u, params: PlantParams) -> np.ndarray:
 def derivatives_list(t: float, x, u, p: PlantParams) -> list[float]:
     """As `derivatives`, returning a Python list (the integrator's fast path)."""
     de_cmd, dr_cmd, thrust = saturate_inputs(u, p)
-    out = airframe_derivatives(x, x[S.DE], x[S.DR], thrust,
-                               (u[I.WIND_N], u[I.WIND_E], u[I.WIND_D]), p)
-    out.append(x[S.DE_DOT])
-    out.append(p.servo_wn2 * (de_cmd - x[S.DE]) - p.servo_2zwn * x[S.DE_DOT])
-    out.append(x[S.DR_DOT])
-    out.append(p.servo_wn2 * (dr_cmd - x[S.DR]) - p.servo_2zwn * x[S.DR_DOT])
+    de, de_dot, dr, dr_dot = x[12:16]  # S.DE, S.DE_DOT, S.DR, S.DR_DOT
+    out = airframe_derivatives(x, de, dr, thrust, u[3:6], p)  # I.WIND_N..I.WIND_D
+    wn2, tzw = p.servo_wn2, p.servo_2zwn
+    out += (de_dot, wn2 * (de_cmd - de) - tzw * de_dot, dr_dot, wn2 * (dr_cmd - dr) - tzw * dr_dot)
     return out
 
 
@@ -255,4 +263,5 @@ def outputs(x, u, params: PlantParams) -> dict[str, float]:
     return {"airspeed": va, "alpha": alpha, "beta": beta, "thrust": thrust}
 
 
-assert N_STATES == 16
+assert N_STATES == 16 and (S.U, S.PSI, S.DE, S.DR_DOT) == (0, 9, 12, 15)
+assert (I.ELEVATOR_CMD, I.THRUST_CMD, I.WIND_N, I.WIND_D) == (0, 2, 3, 5)
