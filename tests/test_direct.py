@@ -1,0 +1,115 @@
+"""`master.direct.run_direct` against the FMU master on the same scenario, row by row.
+
+Reference: the FMU master (`master.engine.run_system` through fmpy) running the built
+MavPlant and WaypointSupervisor FMUs on the rectangle (scenarios/rectangle.toml, paper
+section V). The direct loop calls the same functions in the same Gauss-Seidel order on
+the same integer tick grid, and doubles cross the FMI boundary unchanged, so the rows
+must agree to round-off (we ask for 1e-12 relative, 1e-12 absolute per signal; in
+practice they are bit-identical). This equality is what makes the benchmark's overhead
+ratio (FMU master / direct) a comparison of like with like.
+
+Two controllers: the open-loop trim stand-in (tests/master_toys/standin_igc.py against
+`master.direct.TrimHold`), always; and the real IgcController FMU against
+`controller.law`, once that FMU can be built.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from master.direct import DirectLoopError, TrimHold, run_direct
+from master.engine import run_system
+from master.scenario import build_system, load_scenario
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[1]
+TOYS = Path(__file__).parent / "master_toys"
+
+
+def _scenario(tmp_path: Path, plant: Path, supervisor: Path, controller: Path | None,
+              duration: float | None = None, validate: bool = True) -> Path:
+    """scenarios/rectangle.toml with the FMU paths set (same keys otherwise)."""
+    text = (ROOT / "scenarios" / "rectangle.toml").read_text()
+    text = text.replace("[plant.parameters]", f'[plant]\nfmu = "{plant}"\n\n[plant.parameters]')
+    text = text.replace("[supervisor]\n", f'[supervisor]\nfmu = "{supervisor}"\n')
+    if duration is not None:
+        text = text.replace("duration = 160.0", f"duration = {duration}")
+    if controller is not None:
+        text += f'\n[controller]\nfmu = "{controller}"\n'
+    if not validate:
+        text += "\n[system]\nvalidate = false\n"
+    path = tmp_path / "rectangle.toml"
+    path.write_text(text)
+    return path
+
+
+def _fmu_run(path: Path):
+    system, options, interfaces = build_system(load_scenario(path))
+    return run_system(system, options, interfaces)
+
+
+def _compare(fmu, direct):
+    assert direct.result.status == fmu.status, (direct.result.reason, fmu.reason)
+    assert direct.result.reason == fmu.reason
+    assert len(direct.result.time) == len(fmu.time)
+    np.testing.assert_array_equal(direct.result.time, fmu.time)
+    missing = [c for c in fmu.columns if not direct.result.has(c)]
+    assert not missing, missing
+    for c in fmu.columns:
+        np.testing.assert_allclose(direct.result.signal(c), fmu.signal(c), rtol=1e-12,
+                                   atol=1e-12, err_msg=c)
+
+
+@pytest.fixture(scope="module")
+def standin_igc(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+
+    out = tmp_path_factory.mktemp("standin_igc")
+    return Path(FmuBuilder.build_FMU(TOYS / "standin_igc.py", dest=out))
+
+
+def test_direct_equals_fmu_master_open_loop(tmp_path, built_fmus, standin_igc):
+    # open loop from the paper's initial conditions: ends in ground contact at ~11 s,
+    # which also checks that both stop on the same tick with the same reason
+    path = _scenario(tmp_path, built_fmus("MavPlant"), built_fmus("WaypointSupervisor"),
+                     standin_igc, validate=False)
+    fmu = _fmu_run(path)
+    direct = run_direct(path, controller=TrimHold())
+    assert fmu.status == "failed" and "ground contact" in fmu.reason
+    _compare(fmu, direct)
+    assert direct.summary["waypoints"] and direct.summary["status"] == "failed"
+
+
+def test_direct_without_stops_runs_the_duration(tmp_path, built_fmus):
+    path = _scenario(tmp_path, built_fmus("MavPlant"), built_fmus("WaypointSupervisor"),
+                     None, duration=2.0)
+    run = run_direct(path, controller=TrimHold(), stop=False, record=False, profile=True)
+    assert run.ticks == 100 and run.result.data.shape[0] == 1
+    assert run.result.time[-1] == pytest.approx(2.0)
+    assert set(run.profile) == {"plant", "controller", "supervisor", "loop"}
+
+
+def test_direct_rejects_other_steps(tmp_path, built_fmus):
+    path = _scenario(tmp_path, built_fmus("MavPlant"), built_fmus("WaypointSupervisor"), None)
+    path.write_text(path.read_text().replace("[supervisor]\n", "[supervisor]\nstep = 0.04\n"))
+    with pytest.raises(DirectLoopError, match="one step"):
+        run_direct(path, controller=TrimHold())
+
+
+def test_direct_equals_fmu_master_closed_loop(tmp_path, built_fmus):
+    pytest.importorskip("controller.fmu", reason="IgcController FMU not available yet")
+    from fmikit.errors import FmuBuildError
+
+    try:
+        ctl = built_fmus("IgcController")
+    except FmuBuildError as exc:
+        pytest.skip(f"IgcController does not build yet: {exc}")
+    path = _scenario(tmp_path, built_fmus("MavPlant"), built_fmus("WaypointSupervisor"), ctl)
+    fmu = _fmu_run(path)
+    direct = run_direct(path)
+    _compare(fmu, direct)
+    assert direct.summary["status"] == fmu.status
