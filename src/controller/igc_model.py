@@ -173,7 +173,9 @@ class TrimPoint:
         return np.array([self.elevator, self.rudder, self.thrust])
 
     def to_dict(self) -> dict:
-        return {k: (list(v) if isinstance(v, tuple) else float(v)) for k, v in self.__dict__.items()}
+        """Plain dict (floats; on_limits as a list)."""
+        return {k: (list(v) if isinstance(v, tuple) else float(v))
+                for k, v in self.__dict__.items()}
 
 
 def trim_point_from(trim, turn_rate: float | None = None, climb_rate: float | None = None):
@@ -231,6 +233,7 @@ class IgcModel:
     trim: TrimPoint
     nav_constant: float
     ac_row: np.ndarray = field(repr=False)  # d a_c / d [x9, rudder] (10,)
+    guidance_sign: float = -1.0
     states: tuple = tuple(s.name.lower() for s in XI)
     inputs: tuple = ("elevator_cmd", "rudder_cmd", "thrust")
     outputs: tuple = ("q", "theta", "h", "p", "r", "phi", "x1")
@@ -252,11 +255,18 @@ def build_igc_model(
     servo_wn2: float = SERVO_WN2,
     servo_2zwn: float = SERVO_2ZWN,
     fd_step: float = 1e-6,
+    guidance_sign: float = -1.0,
 ) -> IgcModel:
     """Augment the 9-state plant (A9 9x9, B9 9x3 on [elevator, rudder, thrust]) to X_I.
 
     nav_constant: N of the PPN law (paper N = 3). side_accel: Y_a/m as a function of
     (x9 total, rudder [rad]); default the placeholder `SideForceModel()`.
+    guidance_sign: sigma in x2' = sigma (N - 1) a_c. +1 is Theorem I as printed; -1 (default)
+    is the sign of the physical kinematics with the project's conventions (d = r_a sin rho > 0
+    with the waypoint to the right, a_c > 0 turning right): d' = -r_a a_c / Va, so a right
+    turn reduces d. Theorem I's d'' = (N - 1) a_c holds along PPN trajectories (where d'' > 0
+    while d decays like r_a^N); used as a plant for feedback design with sigma = +1 the
+    synthesised gain banks away from the waypoint (see README, "Guidance sign").
     """
     A9 = np.asarray(A9, float)
     B9 = np.asarray(B9, float)
@@ -277,10 +287,12 @@ def build_igc_model(
         else:
             dp += h
             dm -= h
-        grad[i] = (lateral_acceleration(xp, dp, side_accel) - lateral_acceleration(xm, dm, side_accel)) / (
-            2 * h
-        )
-    n1 = nav_constant - 1.0
+        ap = lateral_acceleration(xp, dp, side_accel)
+        am = lateral_acceleration(xm, dm, side_accel)
+        grad[i] = (ap - am) / (2 * h)
+    if guidance_sign not in (1.0, -1.0):
+        raise ValueError(f"guidance_sign must be +1 or -1, got {guidance_sign}")
+    n1 = guidance_sign * (nav_constant - 1.0)
     A = np.zeros((15, 15))
     B = np.zeros((15, 3))
     A[:9, :9] = A9
@@ -298,4 +310,5 @@ def build_igc_model(
     C = np.zeros((7, 15))
     for i, s in enumerate(Y_FROM_X):
         C[i, s] = 1.0
-    return IgcModel(A=A, B=B, C=C, trim=trim, nav_constant=nav_constant, ac_row=grad)
+    return IgcModel(A=A, B=B, C=C, trim=trim, nav_constant=nav_constant, ac_row=grad,
+                    guidance_sign=guidance_sign)

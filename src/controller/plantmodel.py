@@ -31,7 +31,8 @@ def plant_side_accel(params, thrust: float):
 
 
 def trim_and_model(params=None, airspeed: float = 8.0, turn_rate: float = 0.8,
-                   climb_rate: float = 1.0, nav_constant: float = 3.0):
+                   climb_rate: float = 1.0, nav_constant: float = 3.0,
+                   guidance_sign: float = -1.0):
     """Trim the plant, linearise it and build the IGC model. Returns (IgcModel, TrimResult)."""
     from plant.linearize import linearize
     from plant.params import load_params
@@ -44,12 +45,14 @@ def trim_and_model(params=None, airspeed: float = 8.0, turn_rate: float = 0.8,
     model: IgcModel = build_igc_model(
         np.asarray(lm.A), np.asarray(lm.B), tp, nav_constant,
         side_accel=plant_side_accel(params, t.thrust),
-        servo_wn2=params.servo_wn2, servo_2zwn=params.servo_2zwn,
+        servo_wn2=params.servo_wn2, servo_2zwn=params.servo_2zwn, guidance_sign=guidance_sign,
     )
     return model, t
 
 
 def design_model(params=None, airspeed: float = 8.0, turn_rate: float = 0.8,
-                 climb_rate: float = 1.0, nav_constant: float = 3.0) -> IgcModel:
+                 climb_rate: float = 1.0, nav_constant: float = 3.0,
+                 guidance_sign: float = -1.0) -> IgcModel:
     """The IGC model at a trim of the real plant."""
-    return trim_and_model(params, airspeed, turn_rate, climb_rate, nav_constant)[0]
+    return trim_and_model(params, airspeed, turn_rate, climb_rate, nav_constant,
+                          guidance_sign)[0]

@@ -74,7 +74,8 @@ def discretize(A, B, dt):
 
 @dataclass(frozen=True)
 class GeneralisedPlant:
-    """Discrete generalised plant x+ = A x + Bw w + Bu u, z = Cz x + Dzw w + Dzu u, y = Cy x + Dyw w."""
+    """Discrete generalised plant x+ = A x + Bw w + Bu u, z = Cz x + Dzw w + Dzu u,
+    y = Cy x + Dyw w (y = Y_d, w = Y_r, u = U_I)."""
 
     A: np.ndarray
     Bw: np.ndarray
@@ -234,11 +235,13 @@ class _LmiProblem:
 
 
 def _solve(prob, solver, getF, gam):
+    """Solve with `solver`; fall back to SCS (bounded iterations) only if it fails."""
     cp = __import__("cvxpy")
-    order = [solver] + [s for s in ("CLARABEL", "SCS") if s != solver]
+    order = [solver] + (["SCS"] if solver != "SCS" else [])
     for s in order:
+        opts = {"max_iters": 20000} if s == "SCS" else {}
         try:
-            prob.solve(solver=s, verbose=False)
+            prob.solve(solver=s, verbose=False, **opts)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
             log.debug("solver %s failed: %s", s, exc)
             continue
@@ -249,8 +252,10 @@ def _solve(prob, solver, getF, gam):
     return None, float("inf"), order[-1], prob.status
 
 
-def solve_lmi_fixed_n(g: GeneralisedPlant, N: np.ndarray, solver="CLARABEL", eps=1e-7):
-    """The paper's step: N_d fixed, solve the (now linear) LMI for P, F, gamma."""
+def solve_lmi_fixed_n(g: GeneralisedPlant, N: np.ndarray, solver="CLARABEL", eps=1e-7,
+                      free: np.ndarray | None = None):
+    """The paper's step: N_d fixed, solve the (now linear) LMI for P, F, gamma.
+    free: boolean 3x7 mask of the entries of F allowed to be non-zero."""
     import cvxpy as cp
 
     n = g.A.shape[0]
@@ -270,7 +275,10 @@ def solve_lmi_fixed_n(g: GeneralisedPlant, N: np.ndarray, solver="CLARABEL", eps
         [NA, NB, N + N.T - P, Z((n, nz))],
         [Ccl, Dcl, Z((nz, n)), gam * np.eye(nz)],
     ])
-    prob = cp.Problem(cp.Minimize(gam), [0.5 * (lmi + lmi.T) >> eps * np.eye(2 * n + nw + nz)])
+    cons = [0.5 * (lmi + lmi.T) >> eps * np.eye(2 * n + nw + nz)]
+    if free is not None and not np.all(free):
+        cons.append(cp.multiply(1.0 - free.astype(float), F) == 0)
+    prob = cp.Problem(cp.Minimize(gam), cons)
     return _solve(prob, solver, lambda: F.value, gam)
 
 
@@ -356,8 +364,9 @@ def pole_region_penalty(Ad, Bd, C, F, dt, S=None, zeta_min=0.45, sigma_max=-0.05
 
     Acl = Ad + Bd @ F @ C
     ev, L, R = eig(Acl, left=True, right=True)
-    J = 1e-4 * float(np.sum((F / (S if S is not None else 1.0)) ** 2))
-    G = 2e-4 * F / (S if S is not None else 1.0) ** 2
+    Ss = np.ones_like(F) if S is None else np.where(S == 0, 1.0, S)
+    J = 1e-4 * float(np.sum((F / Ss) ** 2))
+    G = 2e-4 * F / Ss**2
     for i, z in enumerate(ev):
         l, r = L[:, i], R[:, i]
         g = np.outer(np.conj(l) @ Bd, C @ r) / (np.conj(l) @ r)  # d z / d F
@@ -391,22 +400,27 @@ GA_ROW_SCALE = np.array([1.0, 1.0, 0.5])  # elevator [rad], rudder [rad], thrust
 
 def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
                         zeta_min: float = 0.4, dt: float = SAMPLE_PERIOD,
-                        maxiter: int | None = None, popsize: int | None = None):
+                        maxiter: int | None = None, popsize: int | None = None,
+                        column_scale: np.ndarray | None = None, extra_models=()):
     """Stage A (the paper's GA): differential evolution over the 21 entries of F (scaled box)
     minimising damping_index of the labelled closed-loop modes (+ 1e-3 |F|^2 to keep the
-    gain small). Returns (F, index, n_evaluations)."""
+    gain small), summed over the design model and `extra_models` (other trims the same gain
+    must hold). Returns (F, index, n_evaluations)."""
     from scipy.optimize import differential_evolution
 
-    Ad, Bd = discretize(model.A, model.B, dt)
-    S = np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE)
+    mats = [(*discretize(m.A, m.B, dt), m.C) for m in (model, *extra_models)]
+    S = np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE if column_scale is None else column_scale)
 
     def cost(x):
         F = x.reshape(3, 7) * S
-        Acl = Ad + Bd @ F @ model.C
-        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
-        if r >= 1.0:
-            return 100.0 + 100.0 * r
-        return damping_index(mode_summary(Acl, dt=dt), zeta_min) + 1e-3 * float(x @ x)
+        J = 1e-3 * float(x @ x)
+        for Ad, Bd, C in mats:
+            Acl = Ad + Bd @ F @ C
+            r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+            if r >= 1.0:
+                return 100.0 + 100.0 * r
+            J += damping_index(mode_summary(Acl, dt=dt), zeta_min)
+        return J
 
     # warm start (deterministic): L-BFGS on a smooth pole-region penalty with analytic
     # eigenvalue derivatives, from zero and from seeded points; the DE then starts from it.
@@ -415,17 +429,23 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
     rng = np.random.default_rng(seed)
 
     def smooth(x):
-        return pole_region_penalty(Ad, Bd, model.C, x.reshape(3, 7) * S, dt, S)
+        J, G = 0.0, np.zeros(21)
+        for Ad, Bd, C in mats:
+            j, g = pole_region_penalty(Ad, Bd, C, x.reshape(3, 7) * S, dt, S)
+            J, G = J + j, G + g
+        return J, G
 
     x0, f0, nfev = np.zeros(21), cost(np.zeros(21)), 1
-    for k in range(3 if quick else 6):
+    for k in range(24 if quick else 48):
         start = rng.uniform(-0.02, 0.02, 21) if k == 0 else rng.uniform(-0.3, 0.3, 21)
         r = minimize(smooth, start, jac=True, method="L-BFGS-B", bounds=[(-1.0, 1.0)] * 21,
-                     options={"maxiter": 300 if quick else 600})
+                     options={"maxiter": 600})
         nfev += r.nfev
         fc = cost(r.x)
         if fc < f0:
             x0, f0 = r.x, fc
+        if quick and f0 < 0.05:
+            break
     de = differential_evolution(
         cost, [(-1.0, 1.0)] * 21, seed=seed, x0=x0,
         maxiter=maxiter if maxiter is not None else (15 if quick else 150),
@@ -441,17 +461,30 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
 def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick: bool = False,
            solver: str = "CLARABEL", zeta_min: float = 0.4, refine_steps: int | None = None,
            index_tolerance: float = 1e-3, maxiter: int | None = None,
-           popsize: int | None = None) -> SynthesisResult:
+           popsize: int | None = None, tracked=(YI.H, YI.X1),
+           column_scale: np.ndarray | None = None, extra_models=()) -> SynthesisResult:
     """Full design: GA (stage A) -> LMI certificate (P, N_d | F) -> paper LMI (P, F, gamma | N_d),
     alternating while gamma decreases and the damping index stays within index_tolerance of
-    its best. Deterministic for a given seed. quick: small GA and one refinement (< 30 s)."""
+    its best. Deterministic for a given seed. quick: small GA and one refinement (< 30 s).
+    extra_models: further IGC models (other trims) the gain must also stabilise; they enter
+    the GA index and the acceptance of every refinement step (gamma is the design model's)."""
     t0 = time.perf_counter()
     weights = weights or Weights()
     refine_steps = refine_steps if refine_steps is not None else (2 if quick else 6)
-    gp = generalised_plant(model, weights)
+    gp = generalised_plant(model, weights, tracked=tracked)
     gb = balance(gp)
-    F, J0, nfev = ga_stabilising_gain(model, seed, quick, zeta_min, gp.dt, maxiter, popsize)
-    modes, J = _evaluate(model, gp, F, zeta_min)
+    F, J0, nfev = ga_stabilising_gain(model, seed, quick, zeta_min, gp.dt, maxiter, popsize,
+                                      column_scale, extra_models)
+
+    def evaluate(F):
+        modes, J = _evaluate(model, gp, F, zeta_min)
+        for m in extra_models:
+            J += _evaluate(m, gp, F, zeta_min)[1]
+        return modes, J
+
+    free = (np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE if column_scale is None else column_scale)
+            != 0)
+    modes, J = evaluate(F)
     history = [{"stage": "ga", "index": J, "evaluations": nfev}]
     Nfix, gam = certificate_fixed_f(gb, F, solver)
     s_used, st_used = solver, "certificate"
@@ -460,16 +493,16 @@ def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick
     history.append({"stage": "certificate", "gamma": gam, "index": J})
     best = (F, gam, Nfix, modes, J)
     for _ in range(refine_steps):
-        F2, g2, s2, st2 = solve_lmi_fixed_n(gb, Nfix, solver)
+        F2, g2, s2, st2 = solve_lmi_fixed_n(gb, Nfix, solver, free=free)
         if F2 is None:
             break
-        m2, J2 = _evaluate(model, gp, F2, zeta_min)
+        m2, J2 = evaluate(F2)
         # keep damping: step back toward the previous gain until the index is acceptable
         lam = 1.0
         while J2 > best[4] + index_tolerance and lam > 1e-3:
             lam *= 0.5
             F2 = best[0] + lam * (F2 - best[0])
-            m2, J2 = _evaluate(model, gp, F2, zeta_min)
+            m2, J2 = evaluate(F2)
         N2, g2c = certificate_fixed_f(gb, F2, solver)
         history.append({"stage": "refine", "gamma": g2c, "index": J2, "step": lam})
         if (N2 is None or g2c >= best[1] - 1e-6 * max(1.0, best[1])

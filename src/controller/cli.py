@@ -1,0 +1,88 @@
+"""`mav-igc design`: synthesise the IGC gain (and the roll-hold gain) and write the gain files.
+
+cvxpy and scipy.optimize are imported lazily inside `run_design` (through the synthesis
+module), so `mav-igc run` never loads them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+from pathlib import Path
+
+from fmikit.errors import InputError
+
+__all__ = ["add_arguments_design", "run_design"]
+
+log = logging.getLogger(__name__)
+
+
+def _finite(name):
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {text!r}")
+        return v
+
+    return conv
+
+
+def add_arguments_design(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true",
+                   help="small GA, two refinement steps (< 30 s; for tests)")
+    p.add_argument("--seed", type=int, default=1, help="GA seed (default 1; deterministic)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="IGC gain file (default: the packaged controller/data/igc_gain.json)")
+    p.add_argument("--rollhold-out", default=None, metavar="FILE",
+                   help="roll-hold gain file (default: next to --out, rollhold_gain.json)")
+    p.add_argument("--no-rollhold", action="store_true", help="design the IGC gain only")
+    p.add_argument("--airspeed", type=_finite("--airspeed"), default=8.0, metavar="V",
+                   help="design-point airspeed [m/s] (default 8, the paper's)")
+    p.add_argument("--turn-rate", type=_finite("--turn-rate"), default=0.8, metavar="R",
+                   help="design-point turn rate [rad/s] (default 0.8, the paper's)")
+    p.add_argument("--climb-rate", type=_finite("--climb-rate"), default=1.0, metavar="C",
+                   help="design-point climb rate [m/s] (default 1, the paper's)")
+    p.add_argument("--nav-constant", type=_finite("--nav-constant"), default=3.0, metavar="N",
+                   help="PPN navigation constant N (default 3, the paper's)")
+    p.add_argument("--guidance-sign", type=float, choices=(-1.0, 1.0), default=-1.0,
+                   help="sigma in x2' = sigma (N-1) a_c: -1 physical kinematics (default), "
+                        "+1 Theorem I as printed (designs a gain that turns away; README)")
+    p.add_argument("--params", default=None, metavar="FILE",
+                   help="plant data file (default: the packaged mav150.toml)")
+
+
+def run_design(args) -> int:
+    from controller import designer  # heavy: scipy.optimize, cvxpy (lazily in synthesis)
+    from controller.gains import default_gain_path, save_gain_file
+
+    if args.nav_constant < 2:
+        raise InputError(f"--nav-constant must be >= 2 (PPN), got {args.nav_constant}")
+    params = None
+    if args.params:
+        from plant.params import load_params
+
+        params = load_params(args.params)
+    out = Path(args.out) if args.out else default_gain_path("igc")
+    rh_out = (Path(args.rollhold_out) if args.rollhold_out
+              else out.with_name("rollhold_gain.json") if args.out else default_gain_path("rh"))
+    point = (args.airspeed, args.turn_rate, args.climb_rate)
+    doc, res, _model, _op = designer.design_igc(params, point, seed=args.seed, quick=args.quick,
+                                                nav_constant=args.nav_constant,
+                                                guidance_sign=args.guidance_sign)
+    save_gain_file(out, doc)
+    m = doc["modes"]
+    print(f"IGC gain -> {out}  (design {point}, operating point {designer.LEVEL_TRIM})")
+    print(f"  gamma {res.gamma:.4f} (sweep {res.gamma_sweep:.4f}), solver {res.solver} "
+          f"{res.status}, {res.elapsed_s:.1f} s, seed {res.seed}")
+    print(f"  spectral radius {m['spectral_radius']:.5f}; zeta_sp {m['short_period']['zeta']:.3f}"
+          f", zeta_dr {m['dutch_roll']['zeta']:.3f}, spiral {m['spiral']['pole']:.3f} 1/s")
+    if not args.no_rollhold:
+        d2, r2, _ = designer.design_rollhold(params, seed=args.seed, quick=args.quick)
+        save_gain_file(rh_out, d2)
+        print(f"roll-hold gain -> {rh_out}  gamma {r2.gamma:.4f} (sweep {r2.gamma_sweep:.4f}),"
+              f" spectral radius {d2['modes']['spectral_radius']:.5f}, {r2.elapsed_s:.1f} s")
+    return 0

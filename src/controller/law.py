@@ -1,0 +1,88 @@
+"""The sampled IGC / roll-hold control law (numpy only; runs inside the controller FMU).
+
+    U_cmd(k) = sat( U_trim + F_mode (Y(k) - Y_trim - R(k)) )                      (eq. igclaw)
+
+Y = [q, theta, h, p, r, phi, d] (rad/s, rad, m, rad/s, rad/s, rad, m); the reference vector
+R puts the altitude reference on h (so the h entry is h - h_ref) and, in roll-hold mode, the
+roll reference on phi (phi - phi_ref); the miss-distance reference is 0. In IGC mode the
+paper's gain F_d acts on all of Y; in roll-hold mode (|rho| > 20 deg, supervisor mode 1) the
+roll-hold gain acts on Y with its d column zero. sat() clips to the actuator limits
+(elevator [-35, 15] deg, rudder [-25, 25] deg, thrust [0, 0.45] N).
+
+State x = the held command [elevator, rudder, thrust] (zero-order hold between samples).
+Timing: update(t_k, ...) uses the inputs present at t_k; the result is the output from t_k
+until the next update.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from controller.gains import GainFile
+
+__all__ = ["LawInput", "Mode", "LawParams", "command", "update", "output", "initial_state"]
+
+
+class LawInput(IntEnum):
+    """Slots of the law's input vector u."""
+
+    Q = 0  # rad/s
+    THETA = 1  # rad
+    H = 2  # m
+    P = 3  # rad/s
+    R = 4  # rad/s
+    PHI = 5  # rad
+    MISS_DISTANCE = 6  # m
+    MODE = 7  # 0 IGC, 1 roll-hold
+    PHI_REF = 8  # rad
+    H_REF = 9  # m
+
+
+class Mode(IntEnum):
+    IGC = 0
+    ROLL_HOLD = 1
+
+
+@dataclass(frozen=True)
+class LawParams:
+    """The two gains (validated gain files)."""
+
+    igc: GainFile
+    rollhold: GainFile
+
+
+def _deviation(g: GainFile, u: np.ndarray, roll_mode: bool) -> np.ndarray:
+    y = np.asarray(u[:7], dtype=float)
+    dy = y - g.y_trim
+    dy[2] = y[2] - u[LawInput.H_REF]  # altitude error about the reference (trim h unused)
+    if roll_mode:
+        dy[5] = y[5] - u[LawInput.PHI_REF]
+        dy[6] = 0.0
+    return dy
+
+
+def command(u, params: LawParams) -> np.ndarray:
+    """Saturated command [elevator rad, rudder rad, thrust N] for the input vector u."""
+    u = np.asarray(u, dtype=float)
+    roll = int(round(float(u[LawInput.MODE]))) == Mode.ROLL_HOLD
+    g = params.rollhold if roll else params.igc
+    cmd = g.u_trim + g.F @ _deviation(g, u, roll)
+    return np.clip(cmd, g.u_min, g.u_max)
+
+
+def initial_state(params: LawParams) -> np.ndarray:
+    """Held command before the first sample: the IGC operating-point trim."""
+    return params.igc.u_trim.copy()
+
+
+def update(t: float, x, u, params: LawParams) -> np.ndarray:
+    """Discrete update at sample time t [s]: the new held command."""
+    return command(u, params)
+
+
+def output(t: float, x, u, params: LawParams) -> np.ndarray:
+    """Output: the held command (no direct feedthrough between samples)."""
+    return np.asarray(x, dtype=float)
