@@ -1,0 +1,261 @@
+"""`make bench`: every benchmark side by side in one run; table on stdout and
+results/bench/bench.json. Medians of --repeat runs; each timed workload runs in a fresh
+subprocess pinned to one core (benchmarks.worker). Figures are not asserted anywhere.
+
+    python -m benchmarks.run [--repeat N] [--fmus DIR] [--skip-design] [--out FILE]
+
+bench.json keys: realtime_factor, overhead_ratio, libcosim_ratio, design_s, design_quick_s,
+per_step_us {plant, controller, supervisor, master}, peak_rss_mb, cores, python, plus
+targets, details (raw runs), controller (what was timed) and skipped (row -> reason).
+A row that cannot run (libcosimpy missing, `mav-igc design` not available) is null in
+bench.json with its reason under "skipped".
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import importlib.util
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.scenario import ROOT, scenario_for_bench
+
+TARGETS = {"realtime_factor": (">=", 200.0), "overhead_ratio": ("<=", 1.3),
+           "libcosim_ratio": (">=", 3.0), "design_s": ("<=", 300.0),
+           "design_quick_s": ("<=", 30.0), "peak_rss_mb": ("<=", 300.0)}
+MAV_IGC = Path(sys.executable).with_name("mav-igc")
+
+
+def _worker(kind: str, scenario: Path, repeats: int, *extra) -> dict:
+    cmd = [sys.executable, "-m", "benchmarks.worker", kind, str(scenario), str(repeats),
+           *map(str, extra)]
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError(f"worker {kind} failed: {p.stderr.strip().splitlines()[-1:]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _median(runs, key):
+    return statistics.median(r[key] for r in runs)
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _timed_child(cmd: list[str], cwd: Path) -> tuple[float, float, int]:
+    """(wall s, peak RSS MB of the child, exit code) of one command in a fresh wrapper
+    process, so RUSAGE_CHILDREN sees that command only."""
+    code = ("import resource, subprocess, sys, time, json; t = time.perf_counter(); "
+            f"r = subprocess.run({cmd!r}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL);"
+            " w = time.perf_counter() - t; "
+            "print(json.dumps([w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,"
+            " r.returncode]))")
+    p = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                       check=True)
+    wall, rss_kb, rc = json.loads(p.stdout.strip().splitlines()[-1])
+    return wall, rss_kb / 1024.0, rc
+
+
+def bench_missions(scenario: Path, repeats: int) -> dict:
+    fmu = _worker("fmu", scenario, repeats)["runs"]
+    direct = _worker("direct", scenario, repeats)["runs"]
+    prof = _worker("profile", scenario, repeats)["runs"]
+    ticks = fmu[0]["ticks"]
+    sim = fmu[0]["sim_s"]
+    fmu_wall = _median(fmu, "wall_s")
+    direct_wall = _median(direct, "wall_s")
+    n = prof[0]["ticks"]
+    per = {k: statistics.median(r["profile"][k] for r in prof) / n * 1e6
+           for k in ("plant", "controller", "supervisor", "loop")}
+    fmu_step = fmu_wall / ticks * 1e6
+    models = per["plant"] + per["controller"] + per["supervisor"]
+    return {"sim_s": sim, "ticks": ticks, "status": fmu[0]["status"], "reason": fmu[0]["reason"],
+            "fmu_wall_s": fmu_wall, "direct_wall_s": direct_wall,
+            "direct_loop_s": _median(direct, "loop_s"),
+            "realtime_factor": sim / fmu_wall, "direct_realtime_factor": sim / direct_wall,
+            "overhead_ratio": fmu_wall / direct_wall,
+            "per_step_us": {"plant": per["plant"], "controller": per["controller"],
+                            "supervisor": per["supervisor"],
+                            # everything in the FMU run that is not model code: FMI calls,
+                            # pythonfmu's C->Python bridge (one getattr/setattr per
+                            # variable), recording, stop checks, load/instantiate amortised
+                            "master": fmu_step - models},
+            "fmu_step_us": fmu_step, "direct_step_us": direct_wall / ticks * 1e6,
+            "direct_loop_own_us": per["loop"],
+            "same_outcome": fmu[0]["reason"] == direct[0]["reason"],
+            "runs": {"fmu": fmu, "direct": direct, "profile": prof}}
+
+
+def bench_libcosim(scenario: Path, repeats: int, ticks: int, ours_wall: float):
+    if importlib.util.find_spec("libcosimpy") is None:
+        return None, "libcosimpy is not installed (pip install libcosimpy)"
+    runs = _worker("libcosim", scenario, repeats, ticks)["runs"]
+    wall = _median(runs, "wall_s")
+    return {"libcosim_wall_s": wall, "libcosim_ratio": wall / ours_wall,
+            "libcosim_step_us": wall / ticks * 1e6, "runs": runs}, None
+
+
+def bench_design(repeats: int):
+    if importlib.util.find_spec("controller.cli") is None:
+        return None, "mav-igc design not available (controller.cli missing)"
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, extra in (("design_s", []), ("design_quick_s", ["--quick"])):
+            walls = []
+            for i in range(repeats if extra else 1):
+                target = Path(tmp) / f"{label}_{i}" / "igc_gain.json"
+                wall, _rss, rc = _timed_child([str(MAV_IGC), "design", *extra, "--out",
+                                               str(target)], ROOT)
+                if rc != 0:
+                    return None, f"mav-igc design {' '.join(extra)} exited {rc}"
+                walls.append(wall)
+            out[label] = statistics.median(walls)
+            out[label + "_runs"] = walls
+    return out, None
+
+
+def bench_memory(scenario: Path, repeats: int):
+    rss, walls, codes = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats):
+            wall, mb, rc = _timed_child([str(MAV_IGC), "run", str(scenario), "--quiet",
+                                         "--out", str(Path(tmp) / f"r{i}")], ROOT)
+            rss.append(mb)
+            walls.append(wall)
+            codes.append(rc)
+    # the plots are what `mav-igc run` does by default; the bench scenario has plots off,
+    # so measure both
+    plots = scenario.with_name("rectangle_bench_plots.toml")
+    plots.write_text(scenario.read_text().replace("plots = false", "plots = true"))
+    with tempfile.TemporaryDirectory() as tmp:
+        wall_p, mb_p, rc_p = _timed_child([str(MAV_IGC), "run", str(plots), "--quiet",
+                                           "--out", str(Path(tmp) / "p")], ROOT)
+    mods = subprocess.run([sys.executable, "-c", "import sys, master.cli as c; "
+                           "c._parser(); print(int('cvxpy' in sys.modules))"],
+                          cwd=ROOT, capture_output=True, text=True)
+    return {"peak_rss_mb": max(mb_p, statistics.median(rss)), "peak_rss_mb_no_plots":
+            statistics.median(rss), "peak_rss_mb_with_plots": mb_p,
+            "run_process_wall_s": statistics.median(walls), "exit_codes": codes + [rc_p],
+            "cvxpy_imported_by_cli": mods.stdout.strip() == "1"}
+
+
+def _verdict(key, value):
+    if value is None:
+        return "skipped"
+    op, lim = TARGETS[key]
+    return "met" if (value >= lim if op == ">=" else value <= lim) else "MISSED"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__.split(
+        "\n")[0])
+    ap.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
+    ap.add_argument("--fmus", type=Path, default=ROOT / "fmus")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "bench.json")
+    ap.add_argument("--skip-design", action="store_true", help="skip the synthesis rows")
+    args = ap.parse_args(argv)
+    t_all = time.perf_counter()
+    scenario, label = scenario_for_bench(args.fmus.resolve(), args.out.parent / "work")
+    print(f"bench: rectangle with {label}; {args.repeat} runs per figure, one core",
+          file=sys.stderr)
+    m = bench_missions(scenario, args.repeat)
+    skipped = {}
+    lc, why = bench_libcosim(scenario, args.repeat, m["ticks"], m["fmu_wall_s"])
+    if why:
+        skipped["libcosim_ratio"] = why
+    if args.skip_design:
+        ds, why = None, "--skip-design"
+    else:
+        ds, why = bench_design(max(1, min(args.repeat, 3)))
+    if why:
+        skipped["design_s"] = skipped["design_quick_s"] = why
+    mem = bench_memory(scenario, max(1, min(args.repeat, 3)))
+    res = {
+        "realtime_factor": m["realtime_factor"],
+        "overhead_ratio": m["overhead_ratio"],
+        "libcosim_ratio": lc["libcosim_ratio"] if lc else None,
+        "design_s": ds["design_s"] if ds else None,
+        "design_quick_s": ds["design_quick_s"] if ds else None,
+        "per_step_us": m["per_step_us"],
+        "peak_rss_mb": mem["peak_rss_mb"],
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": f"{_cpu_model()}, {os.cpu_count()} cores, {platform.system()} "
+                   f"{platform.release()}",
+        "controller": label,
+        "repeats": args.repeat,
+        "targets": {k: f"{op} {v:g}" for k, (op, v) in TARGETS.items()},
+        "skipped": skipped,
+        "details": {"mission": {k: v for k, v in m.items() if k != "runs"},
+                    "libcosim": {k: v for k, v in (lc or {}).items() if k != "runs"},
+                    "design": ds or {}, "memory": mem, "bench_wall_s": None},
+        "runs": {"mission": m["runs"], "libcosim": (lc or {}).get("runs")},
+    }
+    res["details"]["bench_wall_s"] = time.perf_counter() - t_all
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(res, indent=1) + "\n")
+    tmp.replace(args.out)
+    print(format_table(res))
+    print(f"\nwritten {args.out}")
+    return 0
+
+
+def format_table(res: dict) -> str:
+    d = res["details"]
+    mi, lc, mem = d["mission"], d["libcosim"], d["memory"]
+    ps = res["per_step_us"]
+
+    def f(v, fmt="{:.2f}"):
+        return "-" if v is None else fmt.format(v)
+
+    rows = [
+        ("realtime_factor", "1 mission speed, FMU master (sim s / wall s)", res["realtime_factor"],
+         f"{mi['sim_s']:.2f} s simulated in {mi['fmu_wall_s']:.3f} s"),
+        ("overhead_ratio", "2 FMU master / direct loop", res["overhead_ratio"],
+         f"direct {mi['direct_wall_s']:.3f} s, RTF {mi['direct_realtime_factor']:.0f}"),
+        ("libcosim_ratio", "4 libcosim / ours", res["libcosim_ratio"],
+         f"libcosim {f(lc.get('libcosim_wall_s'), '{:.3f}')} s" if lc else
+         res["skipped"].get("libcosim_ratio", "")),
+        ("design_s", "5 mav-igc design [s]", res["design_s"], res["skipped"].get("design_s", "")),
+        ("design_quick_s", "5 mav-igc design --quick [s]", res["design_quick_s"],
+         res["skipped"].get("design_quick_s", "")),
+        ("peak_rss_mb", "6 mav-igc run peak RSS [MB]", res["peak_rss_mb"],
+         f"no plots {mem['peak_rss_mb_no_plots']:.0f}, plots {mem['peak_rss_mb_with_plots']:.0f}"
+         f", cvxpy imported: {mem['cvxpy_imported_by_cli']}"),
+    ]
+    out = [f"mav-igc benchmarks  {res['date']}  {res['machine']}  Python {res['python']}",
+           f"rectangle, controller: {res['controller']}; {mi['ticks']} ticks "
+           f"({mi['reason']}); median of {res['repeats']}, one core",
+           "",
+           f"{'figure':<48} {'value':>10}  {'target':>9}  {'':<7} note"]
+    for key, name, val, note in rows:
+        out.append(f"{name:<48} {f(val):>10}  {res['targets'][key]:>9}  "
+                   f"{_verdict(key, val):<7} {note}")
+    out += ["", "3 where the time goes, per macro step [us] (0.02 s):",
+            f"  plant {ps['plant']:.1f}   controller {ps['controller']:.1f}   supervisor "
+            f"{ps['supervisor']:.1f}   master (FMI calls, pythonfmu bridge, recording) "
+            f"{ps['master']:.1f}   = FMU step {mi['fmu_step_us']:.1f}",
+            f"  direct loop step {mi['direct_step_us']:.1f} (its own bookkeeping "
+            f"{mi['direct_loop_own_us']:.1f})"]
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

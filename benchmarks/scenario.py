@@ -1,0 +1,51 @@
+"""Which rectangle to time: the real three-FMU mission, or (while the IgcController FMU
+is not built) the same file with the open-loop trim stand-in as controller."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RECTANGLE = ROOT / "scenarios" / "rectangle.toml"
+STANDIN_SRC = ROOT / "tests" / "master_toys" / "standin_igc.py"
+
+
+def real_controller_available(fmu_dir: Path) -> str | None:
+    """None when the real controller can be timed, else the reason it cannot."""
+    if not (fmu_dir / "IgcController.fmu").is_file():
+        return f"{fmu_dir / 'IgcController.fmu'} not built"
+    if importlib.util.find_spec("controller.law") is None:
+        return "controller.law missing"
+    try:
+        from master.direct import LawController
+
+        LawController()
+    except Exception as exc:  # gains missing or invalid
+        return f"controller law not loadable: {exc}"
+    return None
+
+
+def scenario_for_bench(fmu_dir: Path, work: Path) -> tuple[Path, str]:
+    """(scenario path, controller label). Writes a stand-in variant under `work` if needed."""
+    reason = real_controller_available(fmu_dir)
+    text = RECTANGLE.read_text()
+    text = text.replace("[plant.parameters]",
+                        f'[plant]\nfmu = "{fmu_dir / "MavPlant.fmu"}"\n\n[plant.parameters]')
+    text = text.replace("[supervisor]\n",
+                        f'[supervisor]\nfmu = "{fmu_dir / "WaypointSupervisor.fmu"}"\n')
+    text = text.replace("plots = true", "plots = false")
+    work.mkdir(parents=True, exist_ok=True)
+    if reason is None:
+        text += f'\n[controller]\nfmu = "{fmu_dir / "IgcController.fmu"}"\n'
+        label = "IgcController (controller.law, packaged gains)"
+    else:
+        from pythonfmu.builder import FmuBuilder
+
+        fmu = Path(FmuBuilder.build_FMU(STANDIN_SRC, dest=work))
+        text += (f'\n[controller]\nfmu = "{fmu}"\n'
+                 "\n[system]\nvalidate = false  # plain pythonfmu stand-in: no InitialUnknowns\n")
+        label = f"trim-hold stand-in ({reason})"
+    path = work / "rectangle_bench.toml"
+    path.write_text(text)
+    return path, label

@@ -1,0 +1,144 @@
+"""One timed workload in its own process, pinned to one core (`python -m benchmarks.worker
+KIND SCENARIO REPEATS [TICKS]`); prints one JSON line with every repetition.
+
+KIND: fmu (master.engine through fmpy), direct (master.direct, no FMI), profile (direct
+with per-component timers), libcosim (libcosimpy on the same FMUs and step).
+Each repetition is a complete mission: load/instantiate, run, free (fmu, libcosim).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+
+def pin_one_core() -> int:
+    """Pin this process to one core it is allowed on (the first); return it."""
+    core = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {core})
+    return core
+
+
+def _fmu(path, repeats):
+    from master.engine import run_system
+    from master.scenario import build_system, load_scenario
+
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        system, options, interfaces = build_system(load_scenario(path))
+        t1 = time.perf_counter()
+        r = run_system(system, options, interfaces)
+        t2 = time.perf_counter()
+        out.append({"wall_s": t2 - t1, "prepare_s": t1 - t0, "sim_s": r.sim_time_s,
+                    "ticks": len(r.time) - 1, "status": r.status, "reason": r.reason})
+    return out
+
+
+def _direct(path, repeats, profile=False):
+    from benchmarks.scenario import real_controller_available
+    from master.direct import TrimHold, run_direct
+    from master.scenario import load_scenario
+
+    sc = load_scenario(path)
+    ctl_fmu = sc.component("controller").fmu
+    real = real_controller_available(ctl_fmu.parent) is None and ctl_fmu.name == \
+        "IgcController.fmu"
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        r = run_direct(path, controller=None if real else TrimHold(), profile=profile)
+        t1 = time.perf_counter()
+        out.append({"wall_s": t1 - t0, "loop_s": r.result.wall_time_s,
+                    "sim_s": r.result.sim_time_s, "ticks": r.ticks,
+                    "status": r.result.status, "reason": r.result.reason,
+                    "profile": r.profile})
+    return out
+
+
+def _libcosim(path, repeats, ticks):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    from master.scenario import load_scenario
+
+    log_output_level(CosimLogLevel.ERROR)
+    sc = load_scenario(path)
+    step_ns = 20_000_000
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ex = CosimExecution.from_step_size(step_ns)
+        index, variables = {}, {}
+        for c in sc.components:
+            index[c.role] = ex.add_local_slave(CosimLocalSlave(str(c.fmu), c.role))
+            variables[c.role] = {v.name.decode(): v for v in ex.slave_variables(index[c.role])}
+        for c in sc.components:
+            for name, value in c.parameters.items():
+                v = variables[c.role][name]
+                i, vr = index[c.role], v.reference
+                if isinstance(value, str):
+                    ok = ex.string_initial_value(i, vr, value)
+                elif isinstance(value, bool):
+                    ok = ex.boolean_initial_value(i, vr, value)
+                elif v.type == 1:  # integer
+                    ok = ex.integer_initial_value(i, vr, int(value))
+                else:
+                    ok = ex.real_initial_value(i, vr, float(value))
+                if not ok:
+                    raise RuntimeError(f"libcosim: initial value {c.role}.{name} not set")
+        for con in sc.connections:
+            src = variables[con.from_role][con.from_var]
+            dst = variables[con.to_role][con.to_var]
+            args = (index[con.from_role], src.reference, index[con.to_role], dst.reference)
+            if src.type == 1:
+                # libcosimpy 0.0.6: connect_integer_variables calls a misspelt private
+                # attribute (AttributeError); the wrapped C function itself is fine
+                rc = ex._CosimExecution__connect_int_variables(ex._CosimExecution__ptr, *args)
+            else:
+                rc = ex.connect_real_variables(*args)
+            if rc != 0:
+                raise RuntimeError(f"libcosim: connection {con} failed ({rc})")
+        # a last-value observer reads every variable after each step, as our master
+        # reads (and records) every output; it also gives the final state to check
+        obs = CosimObserver.create_last_value()
+        ex.add_observer(obs)
+        t1 = time.perf_counter()
+        ex.step(ticks)
+        t2 = time.perf_counter()
+        pv = variables["plant"]
+        final = dict(zip(("north", "east", "h"), obs.last_real_values(
+            index["plant"], [pv[n].reference for n in ("north", "east", "h")]), strict=True))
+        del ex, obs
+        t3 = time.perf_counter()
+        out.append({"wall_s": t3 - t0, "setup_s": t1 - t0, "loop_s": t2 - t1,
+                    "sim_s": ticks * step_ns / 1e9, "ticks": ticks, "final": final})
+    return out
+
+
+def main(argv: list[str]) -> int:
+    kind, path, repeats = argv[0], argv[1], int(argv[2])
+    core = pin_one_core()
+    import logging
+
+    logging.disable(logging.WARNING)
+    if kind == "fmu":
+        runs = _fmu(path, repeats)
+    elif kind == "direct":
+        runs = _direct(path, repeats)
+    elif kind == "profile":
+        runs = _direct(path, repeats, profile=True)
+    elif kind == "libcosim":
+        runs = _libcosim(path, repeats, int(argv[3]))
+    else:
+        raise SystemExit(f"unknown kind {kind!r}")
+    print(json.dumps({"kind": kind, "core": core, "runs": runs}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
