@@ -105,16 +105,19 @@ class TrimHold:
 class LawController:
     """`controller.law` with the gain files the IgcController FMU would load.
 
-    gain_file: "" = the packaged gains (as the FMU's default).
+    gain_file, rollhold_gain_file: "" = the packaged gains (the FMU's parameters of the
+    same names and defaults).
     """
 
-    def __init__(self, gain_file: str = "", sample_period: float = 0.02):
+    def __init__(self, gain_file: str = "", rollhold_gain_file: str = "",
+                 sample_period: float = 0.02):
         from controller import law
         from controller.gains import load_gain_file
 
         self._law = law
         self.params = law.LawParams(igc=load_gain_file(gain_file or None, "igc"),
-                                    rollhold=load_gain_file(None, "rollhold"))
+                                    rollhold=load_gain_file(rollhold_gain_file or None,
+                                                            "rollhold"))
         self.sample_period = sample_period
         self._x = law.initial_state(self.params)
 
@@ -128,10 +131,10 @@ class LawController:
         return tuple(float(v) for v in law.output(t, self._x, y, self.params))
 
 
-def default_controller(gain_file: str = "") -> DirectController:
+def default_controller(gain_file: str = "", rollhold_gain_file: str = "") -> DirectController:
     """The real control law (`LawController`); `DirectLoopError` when it is not available."""
     try:
-        return LawController(gain_file)
+        return LawController(gain_file, rollhold_gain_file)
     except (ImportError, InputError) as exc:
         raise DirectLoopError(f"controller law not available ({exc}); pass "
                               f"controller=TrimHold() for an open-loop run") from None
@@ -240,8 +243,9 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
     h_macro = tick_ns / NS_PER_S
     p, x, substep, gps_every, wind = _plant_setup(scenario)
     sp = _supervisor_params(scenario)
+    cparams = scenario.component("controller").parameters
     ctl = controller if controller is not None else default_controller(
-        str(scenario.component("controller").parameters.get("gain_file", "")))
+        str(cparams.get("gain_file", "")), str(cparams.get("rollhold_gain_file", "")))
     h_ref = float(scenario.h_ref)
     order = tuple(scenario.order)
     # SampleClock of the supervisor FMU: sample instants k * period in [t, t + dt)
