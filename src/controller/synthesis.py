@@ -238,13 +238,19 @@ def _solve(prob, solver, getF, gam):
     """Solve with `solver`; fall back to SCS (bounded iterations) only if it fails."""
     cp = __import__("cvxpy")
     order = [solver] + (["SCS"] if solver != "SCS" else [])
+    import warnings
+
     for s in order:
         opts = {"max_iters": 20000} if s == "SCS" else {}
+        t0 = time.perf_counter()
         try:
-            prob.solve(solver=s, verbose=False, **opts)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": verified
+                prob.solve(solver=s, verbose=False, **opts)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
-            log.debug("solver %s failed: %s", s, exc)
+            log.debug("solver %s failed after %.2f s: %s", s, time.perf_counter() - t0, exc)
             continue
+        log.debug("solver %s: %s in %.2f s", s, prob.status, time.perf_counter() - t0)
         if prob.status in ("optimal", "optimal_inaccurate") and gam.value is not None:
             F = getF()
             if F is not None and np.all(np.isfinite(F)):

@@ -1,0 +1,153 @@
+"""Gain files, the sampled law (eq. igclaw, saturation of paper sec. V) and the controller FMU."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.gains import GainFileError, default_gain_path, load_gain_file
+from controller.law import LawInput, LawParams, command, initial_state, output, update
+
+PACKAGED = default_gain_path("igc")
+ROLLHOLD = default_gain_path("rollhold")
+
+
+def _params():
+    return LawParams(igc=load_gain_file(PACKAGED), rollhold=load_gain_file(ROLLHOLD))
+
+
+def _u(**kw):
+    u = np.zeros(len(LawInput))
+    u[LawInput.H] = u[LawInput.H_REF] = 20.0
+    for k, v in kw.items():
+        u[LawInput[k.upper()]] = v
+    return u
+
+
+def test_packaged_gains_meet_the_closed_loop_targets():
+    """Packaged gain: 3x7, discrete spectral radius < 1 at the design and operating points,
+    short-period / Dutch-roll damping >= 0.4 at the design point (paper Table igcclose1:
+    0.404, 0.429), spiral, altitude and guidance in the LHP; recorded gamma >= its sweep."""
+    from controller.report import closed_loop_modes
+
+    g = load_gain_file(PACKAGED)
+    d = g.doc
+    assert d["modes"]["spectral_radius"] < 1 and g.spectral_radius < 1
+    assert d["modes"]["short_period"]["zeta"] >= 0.4 - 1e-4
+    assert d["modes"]["dutch_roll"]["zeta"] >= 0.4 - 1e-4
+    assert d["modes"]["spiral"]["pole"] < 0 and d["modes"]["altitude"]["pole"] < 0
+    assert d["gamma_sweep"] <= d["gamma"] * 1.001
+    rep = closed_loop_modes(PACKAGED)
+    for k in ("short_period", "phugoid", "dutch_roll", "roll_subsidence", "spiral", "altitude",
+              "guidance", "elevator_servo", "rudder_servo", "spectral_radius"):
+        assert k in rep
+    assert rep["spectral_radius"] < 1
+    assert load_gain_file(ROLLHOLD).spectral_radius < 1
+
+
+def _write(tmp_path, mutate):
+    doc = json.loads(PACKAGED.read_text())
+    mutate(doc)
+    p = tmp_path / "bad_gain.json"
+    p.write_text(json.dumps(doc))
+    return p
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda d: d.__setitem__("F", d["F"][:2]), "shape"),
+    (lambda d: d["F"][0].__setitem__(0, float("nan")), "non-finite"),
+    (lambda d: d.__setitem__("F", (np.zeros((3, 7))).tolist()), "does not stabilise"),
+    (lambda d: d.pop("trim"), "trim"),
+    (lambda d: d.__setitem__("format", "x"), "format"),
+])
+def test_bad_gain_files_fail_naming_file_and_problem(tmp_path, mutate, message):
+    p = _write(tmp_path, mutate)
+    with pytest.raises(GainFileError) as exc:
+        load_gain_file(p)
+    assert str(p) in str(exc.value) and message in str(exc.value)
+
+
+def test_law_trim_reference_saturation_and_modes():
+    """U = U_trim + F (Y - Y_trim - R) (eq. igclaw), clipped to [-35, 15] deg, [-25, 25] deg,
+    [0, 0.45] N; roll-hold uses phi - phi_ref and ignores d."""
+    P = _params()
+    g = P.igc
+    y = g.y_trim.copy()
+    u = _u(q=y[0], theta=y[1], p=y[3], r=y[4], phi=y[5])
+    assert np.allclose(command(u, P), np.clip(g.u_trim, g.u_min, g.u_max))
+    u2 = u.copy()
+    u2[LawInput.MISS_DISTANCE] = 2.0
+    assert np.allclose(command(u2, P) - command(u, P), g.F[:, 6] * 2.0, atol=1e-12)
+    u3 = u.copy()
+    u3[LawInput.H_REF] = 21.0  # reference 1 m above: same as flying 1 m low
+    assert np.allclose(command(u3, P) - command(u, P), -g.F[:, 2], atol=1e-12)
+    big = u.copy()
+    big[LawInput.MISS_DISTANCE] = 1e6
+    c = command(big, P)
+    assert np.all(c >= g.u_min - 1e-15) and np.all(c <= g.u_max + 1e-15)
+    assert np.allclose(g.u_min, [np.deg2rad(-35), np.deg2rad(-25), 0.0])
+    assert np.allclose(g.u_max, [np.deg2rad(15), np.deg2rad(25), 0.45])
+    rh = P.rollhold
+    ur = _u(q=rh.y_trim[0], theta=rh.y_trim[1], p=rh.y_trim[3], r=rh.y_trim[4],
+            phi=0.1, mode=1, phi_ref=0.1, miss_distance=50.0)
+    assert np.allclose(command(ur, P), np.clip(rh.u_trim, rh.u_min, rh.u_max))
+    x = initial_state(P)
+    x1 = update(0.0, x, u2, P)
+    assert np.array_equal(output(0.01, x1, u, P), x1)  # held between samples
+
+
+def test_miss_distance_to_the_right_banks_right():
+    """Sign check on the linear closed loop at the operating point: d > 0 (waypoint to the
+    right, supervisor convention) makes the aircraft bank and turn right (phi, r > 0)."""
+    g = load_gain_file(PACKAGED)
+    dm = g.doc["design_model"]
+    Acl = np.asarray(dm["Ad"]) + np.asarray(dm["Bd"]) @ g.F @ np.asarray(dm["C"])
+    x = np.zeros(15)
+    x[9] = 1.0
+    phis = []
+    for _ in range(100):
+        x = Acl @ x
+        phis.append(x[8])
+    assert np.mean(phis[:50]) > 0
+
+
+def test_fmu_class_steps_and_fails_on_bad_gain(tmp_path):
+    """IgcControllerSlave: command at do_step(t_k) from the inputs at t_k, held; a bad gain
+    file fails initialisation with the file name in the message."""
+    from controller.fmu import IgcControllerSlave
+
+    s = IgcControllerSlave(instance_name="c", resources=str(tmp_path), visible=False)
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    P = _params()
+    s.miss_distance = 3.0
+    assert s.do_step(0.0, 0.02)
+    u = _u(miss_distance=3.0)
+    assert np.allclose([s.elevator_cmd, s.rudder_cmd, s.thrust_cmd], command(u, P))
+    bad = _write(tmp_path, lambda d: d["F"][1].__setitem__(2, float("inf")))
+    s2 = IgcControllerSlave(instance_name="c2", resources=str(tmp_path), visible=False)
+    s2.gain_file = str(bad)
+    with pytest.raises(GainFileError, match="bad_gain.json"):
+        s2.exit_initialization()
+
+
+def test_fmu_runtime_imports_only_numpy():
+    """Mission memory target: the FMU class never imports cvxpy or scipy.optimize."""
+    code = (
+        "import sys\n"
+        "from controller.fmu import IgcControllerSlave\n"
+        "s = IgcControllerSlave(instance_name='c', resources='.', visible=False)\n"
+        "s.setup_experiment(0.0); s.enter_initialization_mode(); s.exit_initialization_mode()\n"
+        "s.do_step(0.0, 0.02)\n"
+        "bad = [m for m in ('cvxpy', 'scipy.optimize', 'control') if m in sys.modules]\n"
+        "print(bad)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).parent, check=True)
+    assert out.stdout.strip() == "[]"
