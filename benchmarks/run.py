@@ -83,6 +83,8 @@ def bench_missions(scenario: Path, repeats: int) -> dict:
     per = {k: statistics.median(r["profile"][k] for r in prof) / n * 1e6
            for k in ("plant", "controller", "supervisor", "loop")}
     fmu_step = fmu_wall / ticks * 1e6
+    fixed = _median(fmu, "fixed_s")
+    fmu_loop_step = (fmu_wall - fixed) / max(1, ticks - 1) * 1e6
     models = per["plant"] + per["controller"] + per["supervisor"]
     return {"sim_s": sim, "ticks": ticks, "status": fmu[0]["status"], "reason": fmu[0]["reason"],
             "fmu_wall_s": fmu_wall, "direct_wall_s": direct_wall,
@@ -91,10 +93,12 @@ def bench_missions(scenario: Path, repeats: int) -> dict:
             "overhead_ratio": fmu_wall / direct_wall,
             "per_step_us": {"plant": per["plant"], "controller": per["controller"],
                             "supervisor": per["supervisor"],
-                            # everything in the FMU run that is not model code: FMI calls,
-                            # pythonfmu's C->Python bridge (one getattr/setattr per
-                            # variable), recording, stop checks, load/instantiate amortised
-                            "master": fmu_step - models},
+                            # everything per step in the FMU run that is not model code:
+                            # FMI get/set/doStep calls, pythonfmu's C->Python bridge (one
+                            # getattr/setattr per variable), recording, stop checks
+                            # (the fixed load/instantiate cost is reported apart)
+                            "master": fmu_loop_step - models},
+            "fmu_fixed_s": fixed, "fmu_loop_step_us": fmu_loop_step,
             "fmu_step_us": fmu_step, "direct_step_us": direct_wall / ticks * 1e6,
             "direct_loop_own_us": per["loop"],
             "same_outcome": fmu[0]["reason"] == direct[0]["reason"],
@@ -251,7 +255,8 @@ def format_table(res: dict) -> str:
     out += ["", "3 where the time goes, per macro step [us] (0.02 s):",
             f"  plant {ps['plant']:.1f}   controller {ps['controller']:.1f}   supervisor "
             f"{ps['supervisor']:.1f}   master (FMI calls, pythonfmu bridge, recording) "
-            f"{ps['master']:.1f}   = FMU step {mi['fmu_step_us']:.1f}",
+            f"{ps['master']:.1f}   = FMU step {mi['fmu_loop_step_us']:.1f} (+ fixed load/"
+            f"instantiate/free {mi['fmu_fixed_s'] * 1e3:.0f} ms per mission)",
             f"  direct loop step {mi['direct_step_us']:.1f} (its own bookkeeping "
             f"{mi['direct_loop_own_us']:.1f})"]
     return "\n".join(out)

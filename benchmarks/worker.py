@@ -22,6 +22,8 @@ def pin_one_core() -> int:
 
 
 def _fmu(path, repeats):
+    from dataclasses import replace
+
     from master.engine import run_system
     from master.scenario import build_system, load_scenario
 
@@ -32,7 +34,13 @@ def _fmu(path, repeats):
         t1 = time.perf_counter()
         r = run_system(system, options, interfaces)
         t2 = time.perf_counter()
-        out.append({"wall_s": t2 - t1, "prepare_s": t1 - t0, "sim_s": r.sim_time_s,
+        # fixed cost: unzip, load, instantiate, initialise, one tick, free
+        one = replace(options, duration=system.tick)
+        t3 = time.perf_counter()
+        run_system(system, one, interfaces)
+        fixed = time.perf_counter() - t3
+        out.append({"wall_s": t2 - t1, "prepare_s": t1 - t0, "fixed_s": fixed,
+                    "sim_s": r.sim_time_s,
                     "ticks": len(r.time) - 1, "status": r.status, "reason": r.reason})
     return out
 
