@@ -319,7 +319,7 @@ def test_every_real_has_a_defined_unit(fmu):
     for v in md.modelVariables:
         if v.type == "Real":
             assert v.unit, f"{name}: Real '{v.name}' has no unit"
-            assert v.unit in defined, f"{name}: unit {v.unit!r} of '{v.name}' not in UnitDefinitions"
+            assert v.unit in defined, f"{name}: unit {v.unit!r} of '{v.name}' is not defined"
 
 
 def test_causality_variability_initial(fmu):
