@@ -78,7 +78,10 @@ if not spec.get("ssp"):
     def connect_integer(*args):
         # libcosimpy 0.0.6: connect_integer_variables calls a misspelt private attribute
         # (__connect_integer_variables; the wrapper is stored as __connect_int_variables).
-        return ex._CosimExecution__connect_int_variables(ex._CosimExecution__ptr, *args)
+        try:
+            return ex.connect_integer_variables(*args)
+        except AttributeError:
+            return ex._CosimExecution__connect_int_variables(ex._CosimExecution__ptr, *args)
 
     connect = {"REAL": ex.connect_real_variables, "INTEGER": connect_integer,
                "BOOLEAN": ex.connect_boolean_variables}
