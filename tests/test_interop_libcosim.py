@@ -107,8 +107,16 @@ for k in range(spec["n_steps"]):
         row.append(v.decode() if isinstance(v, bytes) else float(v))
     rows.append(row)
     times.append(ex.status().current_time)
-json.dump({"columns": columns, "rows": rows, "time_ns": times, "error": error,
-           "roles": sorted(index)}, open(sys.argv[2], "w"))
+with open(sys.argv[2], "w") as f:
+    json.dump({"columns": columns, "rows": rows, "time_ns": times, "error": error,
+               "roles": sorted(index)}, f)
+# Skip the exit handlers: pythonfmu 0.7.0's binary reads a freed PyState object in its
+# library destructor at process exit (found with valgrind, see tests/c_host/fmu_host.c),
+# which aborts now and then ("corrupted double-linked list") after the work is done.
+sys.stdout.flush()
+sys.stderr.flush()
+import os
+os._exit(0)
 '''
 
 
