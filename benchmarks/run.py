@@ -57,18 +57,19 @@ def _cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def _timed_child(cmd: list[str], cwd: Path) -> tuple[float, float, int]:
-    """(wall s, peak RSS MB of the child, exit code) of one command in a fresh wrapper
-    process, so RUSAGE_CHILDREN sees that command only."""
+def _timed_child(cmd: list[str], cwd: Path) -> tuple[float, float, int, str]:
+    """(wall s, peak RSS MB of the child, exit code, last stderr line) of one command in a
+    fresh wrapper process, so RUSAGE_CHILDREN sees that command only."""
     code = ("import resource, subprocess, sys, time, json; t = time.perf_counter(); "
-            f"r = subprocess.run({cmd!r}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL);"
-            " w = time.perf_counter() - t; "
+            f"r = subprocess.run({cmd!r}, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,"
+            " text=True); w = time.perf_counter() - t; "
+            "e = (r.stderr.strip().splitlines() or [''])[-1]; "
             "print(json.dumps([w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,"
-            " r.returncode]))")
+            " r.returncode, e]))")
     p = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
                        check=True)
-    wall, rss_kb, rc = json.loads(p.stdout.strip().splitlines()[-1])
-    return wall, rss_kb / 1024.0, rc
+    wall, rss_kb, rc, err = json.loads(p.stdout.strip().splitlines()[-1])
+    return wall, rss_kb / 1024.0, rc, err
 
 
 def bench_missions(scenario: Path, repeats: int) -> dict:
@@ -77,6 +78,7 @@ def bench_missions(scenario: Path, repeats: int) -> dict:
     prof = _worker("profile", scenario, repeats)["runs"]
     ticks = fmu[0]["ticks"]
     sim = fmu[0]["sim_s"]
+    h_macro = sim / ticks
     fmu_wall = _median(fmu, "wall_s")
     direct_wall = _median(direct, "wall_s")
     n = prof[0]["ticks"]
@@ -99,6 +101,10 @@ def bench_missions(scenario: Path, repeats: int) -> dict:
                             # (the fixed load/instantiate cost is reported apart)
                             "master": fmu_loop_step - models},
             "fmu_fixed_s": fixed, "fmu_loop_step_us": fmu_loop_step,
+            # steady state, without the fixed cost: what a long mission tends to
+            "realtime_factor_steady": h_macro / (fmu_loop_step * 1e-6),
+            "overhead_ratio_per_step": fmu_loop_step / (per["plant"] + per["controller"]
+                                                        + per["supervisor"] + per["loop"]),
             "fmu_step_us": fmu_step, "direct_step_us": direct_wall / ticks * 1e6,
             "direct_loop_own_us": per["loop"],
             "same_outcome": fmu[0]["reason"] == direct[0]["reason"],
@@ -115,21 +121,28 @@ def bench_libcosim(scenario: Path, repeats: int, ticks: int, ours_wall: float):
 
 
 def bench_design(repeats: int):
+    """Wall time of `mav-igc design` (once: it is long) and `--quick` (median of repeats),
+    writing to a temporary folder. A run that exits non-zero is timed all the same and
+    its exit code and last stderr line are kept (the figure is then flagged)."""
     if importlib.util.find_spec("controller.cli") is None:
         return None, "mav-igc design not available (controller.cli missing)"
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra in (("design_s", []), ("design_quick_s", ["--quick"])):
-            walls = []
+            walls, codes, errs = [], [], []
             for i in range(repeats if extra else 1):
                 target = Path(tmp) / f"{label}_{i}" / "igc_gain.json"
-                wall, _rss, rc = _timed_child([str(MAV_IGC), "design", *extra, "--out",
-                                               str(target)], ROOT)
-                if rc != 0:
-                    return None, f"mav-igc design {' '.join(extra)} exited {rc}"
+                wall, _rss, rc, err = _timed_child([str(MAV_IGC), "design", *extra, "--out",
+                                                    str(target)], ROOT)
                 walls.append(wall)
+                codes.append(rc)
+                if rc:
+                    errs.append(err)
             out[label] = statistics.median(walls)
             out[label + "_runs"] = walls
+            out[label + "_exit_codes"] = codes
+            if errs:
+                out[label + "_error"] = errs[-1][:300]
     return out, None
 
 
@@ -137,7 +150,7 @@ def bench_memory(scenario: Path, repeats: int):
     rss, walls, codes = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            wall, mb, rc = _timed_child([str(MAV_IGC), "run", str(scenario), "--quiet",
+            wall, mb, rc, _ = _timed_child([str(MAV_IGC), "run", str(scenario), "--quiet",
                                          "--out", str(Path(tmp) / f"r{i}")], ROOT)
             rss.append(mb)
             walls.append(wall)
@@ -147,7 +160,7 @@ def bench_memory(scenario: Path, repeats: int):
     plots = scenario.with_name("rectangle_bench_plots.toml")
     plots.write_text(scenario.read_text().replace("plots = false", "plots = true"))
     with tempfile.TemporaryDirectory() as tmp:
-        wall_p, mb_p, rc_p = _timed_child([str(MAV_IGC), "run", str(plots), "--quiet",
+        wall_p, mb_p, rc_p, _ = _timed_child([str(MAV_IGC), "run", str(plots), "--quiet",
                                            "--out", str(Path(tmp) / "p")], ROOT)
     mods = subprocess.run([sys.executable, "-c", "import sys, master.cli as c; "
                            "c._parser(); print(int('cvxpy' in sys.modules))"],
@@ -221,6 +234,13 @@ def main(argv=None) -> int:
     return 0
 
 
+def _design_note(ds: dict, key: str) -> str:
+    codes = ds.get(key + "_exit_codes", [])
+    if any(codes):
+        return f"exit codes {codes}: {ds.get(key + '_error', '')[:70]}"
+    return f"exit 0, {len(codes)} run(s)"
+
+
 def format_table(res: dict) -> str:
     d = res["details"]
     mi, lc, mem = d["mission"], d["libcosim"], d["memory"]
@@ -231,15 +251,19 @@ def format_table(res: dict) -> str:
 
     rows = [
         ("realtime_factor", "1 mission speed, FMU master (sim s / wall s)", res["realtime_factor"],
-         f"{mi['sim_s']:.2f} s simulated in {mi['fmu_wall_s']:.3f} s"),
+         f"{mi['sim_s']:.2f} s simulated in {mi['fmu_wall_s']:.3f} s; steady "
+         f"{mi['realtime_factor_steady']:.0f}"),
         ("overhead_ratio", "2 FMU master / direct loop", res["overhead_ratio"],
-         f"direct {mi['direct_wall_s']:.3f} s, RTF {mi['direct_realtime_factor']:.0f}"),
+         f"direct {mi['direct_wall_s']:.3f} s, RTF {mi['direct_realtime_factor']:.0f}; "
+         f"per step {mi['overhead_ratio_per_step']:.2f}"),
         ("libcosim_ratio", "4 libcosim / ours", res["libcosim_ratio"],
          f"libcosim {f(lc.get('libcosim_wall_s'), '{:.3f}')} s" if lc else
          res["skipped"].get("libcosim_ratio", "")),
-        ("design_s", "5 mav-igc design [s]", res["design_s"], res["skipped"].get("design_s", "")),
+        ("design_s", "5 mav-igc design [s]", res["design_s"],
+         res["skipped"].get("design_s", "") or _design_note(d["design"], "design_s")),
         ("design_quick_s", "5 mav-igc design --quick [s]", res["design_quick_s"],
-         res["skipped"].get("design_quick_s", "")),
+         res["skipped"].get("design_quick_s", "") or _design_note(d["design"],
+                                                                  "design_quick_s")),
         ("peak_rss_mb", "6 mav-igc run peak RSS [MB]", res["peak_rss_mb"],
          f"no plots {mem['peak_rss_mb_no_plots']:.0f}, plots {mem['peak_rss_mb_with_plots']:.0f}"
          f", cvxpy imported: {mem['cvxpy_imported_by_cli']}"),
