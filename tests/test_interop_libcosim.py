@@ -219,7 +219,7 @@ def test_libcosim_passes_dt_as_a_difference_of_rounded_times(built_fmus, libcosi
     """On the 0.02 s grid, libcosim's dt = double(t_{k+1}) - double(t_k) differs from 0.02 in
     the last bits. A reference loop on fmpy with exactly that dt matches libcosim to 1e-9;
     our master (exact 0.02) differs only by that rounding, amplified by the open-loop
-    dynamics: bounded here by 1e-5 on every output over 10 s."""
+    dynamics: bounded here by 1e-8 on every output over 10 s (measured 2e-10)."""
     plant, sup = built_fmus("MavPlant"), built_fmus("WaypointSupervisor")
     starts = {"plant": dict(PLANT_START), "supervisor": {"waypoints": "60.0,20.0;120.0,60.0"}}
     n = 500
@@ -240,7 +240,7 @@ def test_libcosim_passes_dt_as_a_difference_of_rounded_times(built_fmus, libcosi
     mine = np.column_stack([ours.signal(c)[1:] for c in cols])
     diffs = max_diffs(cols, mine, np.array(lc["rows"]))
     name, value = worst(diffs)
-    assert value <= 1e-5, f"{name}: {value:g}"
+    assert value <= 1e-8, f"{name}: {value:g}"
     print("dt-rounding differences (ours vs libcosim, 10 s open loop):",
           {k: f"{v:.2e}" for k, v in diffs.items() if v})
 
