@@ -437,8 +437,14 @@ def test_export_ssp_bad_input_exits_2(tmp_path, capsys):
     assert main(["export-ssp", str(tmp_path / "missing.toml"), "--out",
                  str(tmp_path / "x.ssp")]) == 2
     assert "scenario file not found" in capsys.readouterr().err
-    assert main(["export-ssp", str(SCENARIO), "--out", str(tmp_path / "x.zip")]) in (2,)
+    assert main(["export-ssp", str(SCENARIO), "--out", str(tmp_path / "x.zip")]) == 2
+    assert "must end in '.ssp'" in capsys.readouterr().err
     assert not (tmp_path / "x.zip").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SCENARIO.read_text().replace("duration = 90.0", "duration = -1.0"))
+    assert main(["export-ssp", str(bad), "--out", str(tmp_path / "b.ssp")]) == 2
+    assert "key 'duration'" in capsys.readouterr().err
+    assert not (tmp_path / "b.ssp").exists()
 
 
 def test_ssp_rates_annotation_format(built_fmus, tmp_path):

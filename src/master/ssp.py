@@ -180,6 +180,13 @@ def build_ssd(scenario, system, interfaces) -> ET.Element:
     return root
 
 
+def _check_out(out: Path) -> None:
+    if out.suffix.lower() != ".ssp":
+        raise SspExportError(f"--out {out}: the file name must end in '.ssp'")
+    if out.is_dir():
+        raise SspExportError(f"--out {out}: is a folder, expected a .ssp file name")
+
+
 def export_ssp(scenario_path: Path | str, out: Path | str | None = None) -> Path:
     """Write the SSP package of a scenario; return its path.
 
@@ -187,13 +194,12 @@ def export_ssp(scenario_path: Path | str, out: Path | str | None = None) -> Path
     """
     from master.scenario import build_system, load_scenario
 
+    if out is not None:  # checked first: no FMU is read for a bad output name
+        _check_out(Path(out))
     scenario = load_scenario(scenario_path)
     system, _options, interfaces = build_system(scenario)
     out = Path(out) if out is not None else Path(f"{scenario.name}.ssp")
-    if out.suffix.lower() != ".ssp":
-        raise SspExportError(f"--out {out}: the file name must end in '.ssp'")
-    if out.is_dir():
-        raise SspExportError(f"--out {out}: is a folder, expected a .ssp file name")
+    _check_out(out)
     root = build_ssd(scenario, system, interfaces)
     xml = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     out.parent.mkdir(parents=True, exist_ok=True)
