@@ -122,4 +122,8 @@ def test_direct_equals_fmu_master_closed_loop(tmp_path, built_fmus):
     fmu = _fmu_run(path)
     direct = run_direct(path)
     _compare(fmu, direct)
-    assert direct.summary["status"] == fmu.status
+    from master.results import summarize
+
+    ref = summarize(fmu, direct.scenario.name, direct.scenario.waypoints)
+    for key in ("status", "reason", "waypoints", "metrics"):
+        assert direct.summary[key] == ref[key], key
