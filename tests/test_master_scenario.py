@@ -131,8 +131,3 @@ def test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff(tmp_path, capsys,
 
 test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff = pytest.mark.integration(
     test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff)
-
-
-def test_export_ssp_is_not_implemented_yet(tmp_path, capsys):
-    assert main(["export-ssp", str(tmp_path / "x.toml")]) == 1
-    assert "not implemented yet" in capsys.readouterr().err

@@ -68,3 +68,18 @@ def test_plant_fmu_non_finite_input_reaches_the_log(built_fmus):
             fmu.doStep(0.0, 0.02)
     texts = [m[3] for m in host.messages]
     assert any("thrust_cmd" in t and "not finite" in t for t in texts), texts
+
+
+def test_plant_gps_fixes_every_period_for_any_step(built_fmus):
+    """GPS instants are k * gps_period whatever the communication step (here 1/64 s,
+    not a multiple of the 5 ms substep): the held fix changes once per second."""
+    with hosted(built_fmus("MavPlant")) as host:
+        fmu = host.instantiate("plant")
+        dt, changes, last = 1 / 64, [], host.real(fmu, "gps_north")
+        for k in range(64 * 4):
+            fmu.doStep(k * dt, dt)
+            g = host.real(fmu, "gps_north")
+            if g != last:
+                changes.append((k + 1) * dt)
+                last = g
+    np.testing.assert_allclose(changes, [1.0, 2.0, 3.0, 4.0], atol=0.005)

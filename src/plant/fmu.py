@@ -91,7 +91,7 @@ class MavPlantSlave(MavFmuBase):
                         "plant data file; empty: the packaged mav150.toml", start="")
         self._params = None
         self._x: list[float] = []
-        self._n = 0  # substeps taken since t0
+        self._gps_k = 1  # index of the next GPS instant
         self._t0 = 0.0
 
     # -------------------------------------------------------------- FMI hooks
@@ -111,12 +111,8 @@ class MavPlantSlave(MavFmuBase):
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"parameter '{name}' must be a positive number of s, "
                                  f"got {value!r}")
-        self._gps_every = round(self.gps_period / self.substep)
-        if abs(self._gps_every * self.substep - self.gps_period) > 1e-9 * self.gps_period:
-            raise InputError(f"parameter 'gps_period' = {self.gps_period} s must be an "
-                             f"integer multiple of 'substep' = {self.substep} s")
         self._x = x
-        self._n = 0
+        self._gps_k = 1  # next GPS instant is gps_k * gps_period after t0
         self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
         self.sat_time_elevator = self.sat_time_rudder = self.sat_time_thrust = 0.0
         self._publish(self._inputs())
@@ -131,11 +127,17 @@ class MavPlantSlave(MavFmuBase):
         n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
         h = dt / n_sub
         x = self._x
-        for _ in range(n_sub):
+        # GPS instants t0 + k * gps_period (k integer, never accumulated): the fix is the
+        # state at the first substep end at or after the instant (exact when the instant
+        # lies on the substep grid, as with the default 0.02 s step and 1 s period).
+        period, t_rel, tol = self.gps_period, t - self._t0, 1e-9 * self.gps_period
+        for i in range(1, n_sub + 1):
             x = rk4_step(x, u, h, p)
-            self._n += 1
-            if self._n % self._gps_every == 0:
+            t_end = t_rel + i * h
+            if self._gps_k * period <= t_end + tol:
                 self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
+                while self._gps_k * period <= t_end + tol:
+                    self._gps_k += 1
         if not all(math.isfinite(v) for v in x):
             raise FloatingPointError(f"plant state became non-finite at t = {t + dt:.4f} s")
         self._x = x
@@ -164,16 +166,17 @@ class MavPlantSlave(MavFmuBase):
         self.thrust = saturate_inputs(u, self._params)[2]
 
     def snapshot(self) -> dict:
-        return {"x": list(self._x), "n": self._n, "gps": [self.gps_north, self.gps_east],
+        return {"x": list(self._x), "gps_k": self._gps_k, "t0": self._t0,
+                "gps": [self.gps_north, self.gps_east],
                 "sat": [self.sat_time_elevator, self.sat_time_rudder, self.sat_time_thrust],
-                "gps_every": self._gps_every, "param_file": self.param_file}
+                "param_file": self.param_file}
 
     def restore(self, state: dict) -> None:
         if self._params is None:
             self._params = load_params(state["param_file"] or None)
         self._x = [float(v) for v in state["x"]]
-        self._n = int(state["n"])
-        self._gps_every = int(state["gps_every"])
+        self._gps_k = int(state["gps_k"])
+        self._t0 = float(state["t0"])
         self.gps_north, self.gps_east = state["gps"]
         self.sat_time_elevator, self.sat_time_rudder, self.sat_time_thrust = state["sat"]
         self._publish(self._inputs())
