@@ -169,3 +169,12 @@ def test_messages_need_logging_enabled(built_fmus):
             with pytest.raises(FMICallException, match="status 2"):
                 fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
     assert {m[0] for m in host.messages} == {"loud"}
+
+
+def test_project_fmus_declare_their_runtime_requirements(built_fmus):
+    """resources/requirements.txt (read by `pythonfmu deploy`) names what the FMU imports."""
+    import zipfile
+    for name in SPECS:
+        with zipfile.ZipFile(built_fmus(name)) as z:
+            reqs = z.read("resources/requirements.txt").decode().split()
+        assert reqs == ["numpy"], (name, reqs)

@@ -75,6 +75,9 @@ class FmuSpec:
         source_roots: folders searched, in order, for `packages` and `data`.
         options: pythonfmu model options passed to `build_FMU` (they override the
             CoSimulation flags the base class derives; normally leave empty).
+        requirements: the third-party packages the FMU's code imports at run time,
+            written to `resources/requirements.txt` (the file `pythonfmu deploy` reads),
+            so what the embedding interpreter needs is machine-readable.
     """
 
     name: str
@@ -84,6 +87,7 @@ class FmuSpec:
     exclude: tuple[str, ...] = ()
     source_roots: tuple[Path, ...] = (SRC,)
     options: Mapping[str, Any] = field(default_factory=dict, hash=False)
+    requirements: tuple[str, ...] = ("numpy",)
 
     def __post_init__(self):
         if not self.name.isidentifier():
@@ -98,6 +102,7 @@ class FmuSpec:
         object.__setattr__(self, "packages", tuple(self.packages))
         object.__setattr__(self, "data", tuple(self.data))
         object.__setattr__(self, "exclude", tuple(self.exclude))
+        object.__setattr__(self, "requirements", tuple(self.requirements))
         object.__setattr__(self, "source_roots", tuple(Path(p) for p in self.source_roots))
 
 
@@ -317,11 +322,14 @@ def build_fmu(spec: FmuSpec, out_dir: str | Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="fmikit_") as tmp:
         stage = Path(tmp)
         script = _stage(spec, files, stage, vendor)
+        reqs = stage / "requirements.txt"
+        reqs.write_text("".join(f"{r}\n" for r in spec.requirements), encoding="utf-8")
         sys.path.insert(0, str(stage))
         try:
             _check_slave(spec, vendor)
             fmu = FmuBuilder.build_FMU(script, dest=out_dir / f"{spec.name}.fmu",
-                                       project_files=[stage / vendor], **dict(spec.options))
+                                       project_files=[stage / vendor, reqs],
+                                       **dict(spec.options))
         except FmuBuildError:
             raise
         except Exception as exc:
