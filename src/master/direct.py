@@ -3,9 +3,9 @@
 Same scenario file, same model code, same schedule as `mav-igc run`, but the plant,
 supervisor and controller are called as Python functions instead of through three FMUs:
 
-- plant: `plant.integrate.rk4_step` on the plant's integer substep grid, GPS fix every
-  `gps_period`, saturation timers, `plant.dynamics.air_data` for the air data (exactly
-  what `plant.fmu.MavPlantSlave.step` does);
+- plant: `plant.integrate.rk4_step` with ceil(dt / substep) equal substeps, GPS fix at
+  the first substep end at or after each k * gps_period, saturation timers,
+  `plant.dynamics.air_data` for the air data (exactly what `plant.fmu.MavPlantSlave.step` does);
 - supervisor: `supervisor.algorithm.update` at every sample instant, then `output`
   (what `supervisor.fmu.WaypointSupervisorSlave.step` does);
 - controller: `controller.law.update` on the sampled inputs (what the IgcController FMU
@@ -174,13 +174,12 @@ def _plant_setup(scenario: Scenario):
         x[slot] = float(given.get(f"init_{key}", PAPER_INITIAL[key]))
     substep = float(given.get("substep", 0.005))
     gps_period = float(given.get("gps_period", 1.0))
-    gps_every = round(gps_period / substep)
-    if abs(gps_every * substep - gps_period) > 1e-9 * gps_period:
-        raise DirectLoopError(f"{scenario.path}: key 'plant.parameters.gps_period': "
-                              f"{gps_period} s is not an integer multiple of the substep "
-                              f"{substep} s")
+    for name, value in (("substep", substep), ("gps_period", gps_period)):
+        if not (math.isfinite(value) and value > 0):
+            raise DirectLoopError(f"{scenario.path}: key 'plant.parameters.{name}': must be "
+                                  f"a positive number of s, got {value!r}")
     wind = tuple(float(given.get(k, 0.0)) for k in ("wind_north", "wind_east", "wind_down"))
-    return load_params(given.get("param_file") or None), x, substep, gps_every, wind
+    return load_params(given.get("param_file") or None), x, substep, gps_period, wind
 
 
 def _supervisor_params(scenario: Scenario):
@@ -241,7 +240,8 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
         raise DirectLoopError(f"{scenario.path}: duration {dur} s is not a multiple of the "
                               f"step {step} s")
     h_macro = tick_ns / NS_PER_S
-    p, x, substep, gps_every, wind = _plant_setup(scenario)
+    p, x, substep, gps_period, wind = _plant_setup(scenario)
+    gps_tol = 1e-9 * gps_period
     sp = _supervisor_params(scenario)
     cparams = scenario.component("controller").parameters
     ctl = controller if controller is not None else default_controller(
@@ -254,7 +254,7 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
     clock = SampleClock(sp.sample_period)
 
     # ---- initial outputs (what the FMUs publish after exitInitializationMode)
-    n_sub_count = 0
+    gps_k = 1  # index of the next GPS instant gps_k * gps_period (as MavPlantSlave)
     gps_n, gps_e = x[S.NORTH], x[S.EAST]
     sat_e = sat_r = sat_t = 0.0
     cmd = tuple(ctl.initial())
@@ -334,11 +334,13 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
                 u = (cmd[0], cmd[1], cmd[2], *wind)
                 n_sub = substeps_for(h_macro, substep)
                 hs = h_macro / n_sub
-                for _ in range(n_sub):
+                for i in range(1, n_sub + 1):
                     x = rk4_step(x, u, hs, p)
-                    n_sub_count += 1
-                    if n_sub_count % gps_every == 0:
+                    t_end = t + i * hs
+                    if gps_k * gps_period <= t_end + gps_tol:
                         gps_n, gps_e = x[S.NORTH], x[S.EAST]
+                        while gps_k * gps_period <= t_end + gps_tol:
+                            gps_k += 1
                 if not all(math.isfinite(v) for v in x):
                     failure = (f"plant state became non-finite at t = {t + h_macro:.4f} s; "
                                f"results up to t={t:g} s are partial")
