@@ -93,9 +93,14 @@ def test_law_trim_reference_saturation_and_modes():
     assert np.allclose(g.u_min, [np.deg2rad(-35), np.deg2rad(-25), 0.0])
     assert np.allclose(g.u_max, [np.deg2rad(15), np.deg2rad(25), 0.45])
     rh = P.rollhold
-    ur = _u(q=rh.y_trim[0], theta=rh.y_trim[1], p=rh.y_trim[3], r=rh.y_trim[4],
-            phi=0.1, mode=1, phi_ref=0.1, miss_distance=50.0)
-    assert np.allclose(command(ur, P), np.clip(rh.u_trim, rh.u_min, rh.u_max))
+    phi_ref = 0.1
+    dphi = phi_ref - rh.y_trim[5]
+    ys = rh.y_trim + rh.ff_y * dphi  # the linear steady banked turn at phi_ref
+    ur = _u(q=ys[0], theta=ys[1], p=ys[3], r=ys[4], phi=ys[5], mode=1, phi_ref=phi_ref,
+            miss_distance=50.0)
+    assert ys[5] == pytest.approx(phi_ref)
+    assert np.allclose(command(ur, P), np.clip(rh.u_trim + rh.ff_u * dphi, rh.u_min, rh.u_max))
+    assert rh.ff_y[4] > 0  # a right bank is a right (positive r) turn
     x = initial_state(P)
     x1 = update(0.0, x, u2, P)
     assert np.array_equal(output(0.01, x1, u, P), x1)  # held between samples

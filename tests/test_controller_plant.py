@@ -37,6 +37,24 @@ def test_paper_published_gain_does_not_stabilise_our_model():
     assert abs(PAPER_FD[2, 1]) * np.deg2rad(1.0) > 0.45  # 1 deg of theta saturates thrust
 
 
+def test_packaged_gain_static_guidance_and_kinematic_loop():
+    """Packaged IGC gain at the level operating point: a steady miss distance d commands
+    a_c = k d with k = N Va^2 / r_a^2 (PPN) at the file's guidance range and no static
+    altitude error; the physical guidance loop d' = -(r_a/Va) a_c is stable at 30-200 m."""
+    from controller.designer import kinematic_guidance_model
+    from controller.synthesis import plant_closed_loop_discrete, static_guidance
+
+    g = load_gain_file()
+    sg = g.doc["static_guidance"]
+    op = design_model(None, 8.0, 0.0, 0.0)
+    ac, hd = static_guidance(op, g.F)
+    assert ac == pytest.approx(3 * 8.0**2 / sg["guidance_range"] ** 2, rel=1e-6)
+    assert abs(hd) < 1e-9
+    for ra in (30.0, 80.0, 200.0):
+        z = np.linalg.eigvals(plant_closed_loop_discrete(kinematic_guidance_model(op, ra), g.F))
+        assert np.max(np.abs(z)) < 1.0
+
+
 def test_design_cli_quick(tmp_path):
     """`mav-igc design --quick --out FILE --no-rollhold` writes a loadable, stable gain file."""
     from controller.cli import add_arguments_design, run_design

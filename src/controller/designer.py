@@ -19,6 +19,8 @@ from controller.synthesis import (
     generalised_plant,
     hinf_norm_discrete,
     plant_closed_loop_discrete,
+    static_guidance,
+    steady_state,
 )
 from controller.weights import Weights
 
@@ -36,6 +38,8 @@ PAPER_FD = np.array([
 ])
 PAPER_TRIM = (8.0, 0.8, 1.0)  # airspeed m/s, turn rate rad/s, climb rate m/s (paper sec. IV-A)
 LEVEL_TRIM = (8.0, 0.0, 0.0)  # straight level flight (the missions fly mostly there)
+#: range [m] at which the IGC law's steady miss-distance gain equals PPN's N Va^2 / r_a^2
+GUIDANCE_RANGE = 40.0
 #: further trims the full design must also hold (GA index + refinement acceptance)
 ROBUST_POINTS = ((7.0, 0.0, 0.0), (9.0, 0.0, 0.0), (8.0, 0.8, 0.0), (7.0, 0.8, 0.0))
 LIMITS = {"u_min": [np.deg2rad(-35.0), np.deg2rad(-25.0), 0.0],
@@ -54,6 +58,28 @@ def rollhold_model(model: IgcModel) -> IgcModel:
     C[YI.X1] = 0.0
     return IgcModel(A=A, B=model.B.copy(), C=C, trim=model.trim, nav_constant=model.nav_constant,
                     ac_row=model.ac_row)
+
+
+def kinematic_guidance_model(model: IgcModel, r_a: float) -> IgcModel:
+    """The IGC model with the physical small-rho kinematics instead of Theorem I's chain:
+    d' = -(r_a / Va) a_c (from d = r_a rho, rho' = -chi' - sigma', sigma' = -Va rho / r_a,
+    chi' = a_c / Va), x2 a placeholder pole at -1 1/s. Used as an extra GA model at a few
+    ranges r_a [m] so the deployed gain also closes the real guidance loop."""
+    A = model.A.copy()
+    va = model.trim.airspeed
+    row = np.zeros(15)
+    row[:9] = model.ac_row[:9]
+    row[XI.DR] = model.ac_row[9]
+    A[XI.X1] = -(r_a / va) * row
+    A[XI.X2] = 0.0
+    A[XI.X2, XI.X2] = -1.0
+    return IgcModel(A=A, B=model.B.copy(), C=model.C.copy(), trim=model.trim,
+                    nav_constant=model.nav_constant, ac_row=model.ac_row,
+                    guidance_sign=model.guidance_sign)
+
+
+#: ranges [m] at which the physical guidance loop is checked by the GA (kinematic models)
+KINEMATIC_RANGES = (30.0, 80.0, 200.0)
 
 
 def _trim_table(tp) -> dict:
@@ -123,9 +149,23 @@ def design_igc(params=None, design_point=PAPER_TRIM, operating_point=LEVEL_TRIM,
         extra_points = () if quick else ROBUST_POINTS
     extra += tuple(design_model(params, *pt, nav_constant=nav_constant,
                                 guidance_sign=guidance_sign) for pt in extra_points)
-    res = design(model, weights, seed=seed, quick=quick, extra_models=extra)
+    extra += tuple(kinematic_guidance_model(op, ra) for ra in KINEMATIC_RANGES)
+    # d column tied to the steady turn at the operating point: a_c = k d, k = PPN's
+    # N Va^2 / r_a^2 at r_a = GUIDANCE_RANGE, altitude held (see synthesis.gain_map)
+    va = operating_point[0]
+    k = nav_constant * va**2 / GUIDANCE_RANGE**2
+    _, u_ff, y_ff = steady_state(op, "ac")
+    res = design(model, weights, seed=seed, quick=quick, extra_models=extra,
+                 d_column=(k, u_ff, y_ff))
     doc = gain_document("igc", res, model, op, quick, (YI.H, YI.X1))
     doc["guidance_sign"] = guidance_sign
+    doc["static_guidance"] = {
+        "k_target": k, "guidance_range": GUIDANCE_RANGE,
+        "operating_point": dict(zip(("ac_per_d", "h_per_d"), static_guidance(op, res.F),
+                                    strict=True)),
+        "design_point": dict(zip(("ac_per_d", "h_per_d"), static_guidance(model, res.F),
+                                 strict=True)),
+        "units": {"ac_per_d": "1/s2", "h_per_d": "m/m"}}
     doc["robust_points"] = [list(op_pt) for op_pt in ((operating_point,) + tuple(extra_points))
                             if tuple(op_pt) != tuple(design_point)]
     return doc, res, model, op
@@ -139,7 +179,12 @@ def design_rollhold(params=None, design_point=LEVEL_TRIM, seed=1, quick=False):
     colscale = np.array([0.5, 1.0, 0.2, 0.5, 0.5, 1.0, 0.0])
     res = design(model, ROLLHOLD_WEIGHTS, seed=seed, quick=quick, tracked=(YI.H, YI.PHI),
                  column_scale=colscale)
-    return gain_document("rollhold", res, model, model, quick, (YI.H, YI.PHI)), res, model
+    doc = gain_document("rollhold", res, model, model, quick, (YI.H, YI.PHI))
+    _, u_ff, y_ff = steady_state(model, "phi")
+    doc["feedforward"] = {"signal": "phi_ref", "u": u_ff, "y": y_ff,
+                          "note": "linear steady banked turn per rad of (phi_ref - phi_trim),"
+                                  " h held: U += u dphi_r, Y_ref += y dphi_r"}
+    return doc, res, model
 
 
 def paper_fd_verdict(model: IgcModel) -> dict:

@@ -49,6 +49,8 @@ class GainFile:
     u_max: np.ndarray
     spectral_radius: float  # of the stored discrete design model with F (recomputed)
     doc: dict = field(repr=False, default_factory=dict)  # the whole JSON document
+    ff_u: np.ndarray = field(default_factory=lambda: np.zeros(3))  # per rad of phi_ref
+    ff_y: np.ndarray = field(default_factory=lambda: np.zeros(7))  # (roll-hold steady turn)
 
 
 def _fail(path, msg):
@@ -103,8 +105,15 @@ def load_gain_file(path: str | Path | None = None, kind: str = "igc") -> GainFil
     rho = float(np.max(np.abs(np.linalg.eigvals(Ad + Bd @ F @ C))))
     if not rho < 1.0:
         _fail(path, f"F does not stabilise the stored design model (spectral radius {rho:.6f})")
+    ff = doc.get("feedforward")
+    ff_u, ff_y = np.zeros(3), np.zeros(7)
+    if ff is not None:
+        if not isinstance(ff, dict):
+            _fail(path, "'feedforward' must be a table")
+        ff_u = _array(ff, "u", (3,), path)
+        ff_y = _array(ff, "y", (7,), path)
     return GainFile(str(path), str(doc.get("kind", kind)), F, y_trim, u_trim, dt, u_min, u_max,
-                    rho, doc)
+                    rho, doc, ff_u, ff_y)
 
 
 def save_gain_file(path: str | Path, doc: dict) -> Path:

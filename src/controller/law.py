@@ -4,7 +4,9 @@
 
 Y = [q, theta, h, p, r, phi, d] (rad/s, rad, m, rad/s, rad/s, rad, m); the reference vector
 R puts the altitude reference on h (so the h entry is h - h_ref) and, in roll-hold mode, the
-roll reference on phi (phi - phi_ref); the miss-distance reference is 0. In IGC mode the
+roll reference on phi through the steady banked turn y_ff (phi - phi_ref, plus the steady
+q, theta, p, r of that turn) with its command feedforward u_ff; the miss-distance reference
+is 0. In IGC mode the
 paper's gain F_d acts on all of Y; in roll-hold mode (|rho| > 20 deg, supervisor mode 1) the
 roll-hold gain acts on Y with its d column zero. sat() clips to the actuator limits
 (elevator [-35, 15] deg, rudder [-25, 25] deg, thrust [0, 0.45] N).
@@ -54,22 +56,27 @@ class LawParams:
     rollhold: GainFile
 
 
-def _deviation(g: GainFile, u: np.ndarray, roll_mode: bool) -> np.ndarray:
-    y = np.asarray(u[:7], dtype=float)
-    dy = y - g.y_trim
-    dy[2] = y[2] - u[LawInput.H_REF]  # altitude error about the reference (trim h unused)
-    if roll_mode:
-        dy[5] = y[5] - u[LawInput.PHI_REF]
-        dy[6] = 0.0
-    return dy
-
-
 def command(u, params: LawParams) -> np.ndarray:
-    """Saturated command [elevator rad, rudder rad, thrust N] for the input vector u."""
+    """Saturated command [elevator rad, rudder rad, thrust N] for the input vector u.
+
+    Roll-hold adds the reference feedforward of the gain file (the linear steady banked
+    turn per radian of roll, x_ff/u_ff): U = U_trim + u_ff dphi_r + F (Y - Y_trim - y_ff
+    dphi_r) with dphi_r = phi_ref - phi_trim, so phi = phi_ref is an equilibrium of the
+    linear loop (the SOF alone has no integral action on phi)."""
     u = np.asarray(u, dtype=float)
     roll = int(round(float(u[LawInput.MODE]))) == Mode.ROLL_HOLD
     g = params.rollhold if roll else params.igc
-    cmd = g.u_trim + g.F @ _deviation(g, u, roll)
+    y = u[:7].copy()
+    dy = y - g.y_trim
+    dy[2] = y[2] - u[LawInput.H_REF]  # altitude error about the reference (trim h unused)
+    cmd = g.u_trim.copy()
+    if roll:
+        dphi = u[LawInput.PHI_REF] - g.y_trim[5]
+        dy = dy - g.ff_y * dphi
+        dy[2] = y[2] - u[LawInput.H_REF]
+        dy[6] = 0.0
+        cmd = cmd + g.ff_u * dphi
+    cmd = cmd + g.F @ dy
     return np.clip(cmd, g.u_min, g.u_max)
 
 

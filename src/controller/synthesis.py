@@ -259,16 +259,20 @@ def _solve(prob, solver, getF, gam):
 
 
 def solve_lmi_fixed_n(g: GeneralisedPlant, N: np.ndarray, solver="CLARABEL", eps=1e-7,
-                      free: np.ndarray | None = None):
+                      gmap: GainMap | None = None):
     """The paper's step: N_d fixed, solve the (now linear) LMI for P, F, gamma.
-    free: boolean 3x7 mask of the entries of F allowed to be non-zero."""
+    gmap: F restricted to the affine set F = reshape(T z + c) (fixed columns, d column)."""
     import cvxpy as cp
 
     n = g.A.shape[0]
     nw, nz = g.Bw.shape[1], g.Cz.shape[0]
     nu, ny = g.Bu.shape[1], g.Cy.shape[0]
     P = cp.Variable((n, n), symmetric=True)
-    F = cp.Variable((nu, ny))
+    if gmap is None:
+        F = cp.Variable((nu, ny))
+    else:
+        z = cp.Variable(nu * ny)
+        F = cp.reshape(gmap.T @ z + gmap.c, (nu, ny), order="C")
     gam = cp.Variable(nonneg=True)
     NA = N @ g.A + (N @ g.Bu) @ F @ g.Cy
     NB = N @ g.Bw + (N @ g.Bu) @ F @ g.Dyw
@@ -282,8 +286,6 @@ def solve_lmi_fixed_n(g: GeneralisedPlant, N: np.ndarray, solver="CLARABEL", eps
         [Ccl, Dcl, Z((nz, n)), gam * np.eye(nz)],
     ])
     cons = [0.5 * (lmi + lmi.T) >> eps * np.eye(2 * n + nw + nz)]
-    if free is not None and not np.all(free):
-        cons.append(cp.multiply(1.0 - free.astype(float), F) == 0)
     prob = cp.Problem(cp.Minimize(gam), cons)
     return _solve(prob, solver, lambda: F.value, gam)
 
@@ -354,10 +356,105 @@ def _verified(g: GeneralisedPlant, F: np.ndarray, gamma: float, rtol: float = 1e
     return gs <= gamma * (1 + rtol) + 1e-9
 
 
-def _evaluate(model, g, F, zeta_min=0.4):
+def steady_state(model: IgcModel, target: str = "ac"):
+    """Linear steady state per unit of a_c [m/s^2] ("ac") or of phi [rad] ("phi") of the
+    airframe + servos (x1, x2 excluded), with h' = 0 and h = 0: the least-norm solution of
+    A x + B u = 0, a_c(x) = 1 (or phi = 1), h = 0. Returns (x 15, u 3, y 7 with y[x1] = 0)."""
+    keep = [i for i in range(15) if i not in (XI.X1, XI.X2)]
+    n = len(keep)
+    A = model.A[np.ix_(keep, keep)]
+    B = model.B[keep]
+    row = np.zeros(n + 3)
+    if target == "ac":
+        row[:9] = model.ac_row[:9]
+        row[keep.index(XI.DR)] += model.ac_row[9]
+    else:
+        row[keep.index(XI.PHI)] = 1.0
+    hrow = np.zeros(n + 3)
+    hrow[keep.index(XI.H)] = 1.0
+    M = np.vstack([np.hstack([A, B]), row, hrow])
+    rhs = np.zeros(n + 2)
+    rhs[n] = 1.0
+    z, *_ = np.linalg.lstsq(M, rhs, rcond=None)
+    if np.linalg.norm(M @ z - rhs) > 1e-8:
+        raise ValueError(f"no linear steady state with unit {target}")
+    x = np.zeros(15)
+    x[keep] = z[:n]
+    u = z[n:]
+    y = model.C @ x
+    y[YI.X1] = 0.0
+    return x, u, y
+
+
+@dataclass(frozen=True)
+class GainMap:
+    """Affine parametrisation F = reshape(T z + c) of the 3x7 gain by GA variables z (21)."""
+
+    T: np.ndarray  # 21x21
+    c: np.ndarray  # 21
+
+    def F(self, z: np.ndarray) -> np.ndarray:
+        return (self.T @ z + self.c).reshape(3, 7)
+
+    def grad(self, gF: np.ndarray) -> np.ndarray:
+        return self.T.T @ gF.ravel()
+
+
+def gain_map(column_scale=None, d_column=None) -> GainMap:
+    """The GA's box scaling; with d_column = (k, u_ff, y_ff) the x1 column is not free but
+    F[:, x1] = k (u_ff - F[:, :6] y_ff[:6]), which makes the steady state under a constant
+    miss distance d exactly the linear steady turn with a_c = k d and h = h_ref."""
+    S = np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE if column_scale is None else column_scale)
+    T = np.diag(S.ravel())
+    c = np.zeros(21)
+    if d_column is not None:
+        k, u_ff, y_ff = d_column
+        for i in range(3):
+            r = i * 7 + YI.X1
+            T[r, :] = 0.0
+            for j in range(6):
+                T[r, i * 7 + j] = -k * y_ff[j] * S[i, j]
+            c[r] = k * u_ff[i]
+    return GainMap(T, c)
+
+
+#: static guidance targets (see static_guidance): a_c per metre of steady miss distance at
+#: least PPN's N Va^2 / r_a^2 at r_a = 80 m (3 * 64 / 6400 = 0.03 1/s^2), and at most
+#: 0.02 m of altitude deviation per metre of miss distance
+STATIC_AC_MIN = 0.03  # 1/s^2
+STATIC_H_MAX = 0.02  # m/m
+
+
+def static_guidance(model: IgcModel, F: np.ndarray):
+    """Steady response of the closed airframe loop to a constant miss distance d (the real d
+    is not an integrator of the Theorem-I chain: d' = -r_a a_c / Va): returns
+    (a_c / d [1/s^2], h / d [m/m]) with x1 held as an input and x2 removed."""
+    keep = [i for i in range(15) if i not in (XI.X1, XI.X2)]
+    A = model.A[np.ix_(keep, keep)]
+    B = model.B[keep]
+    C = model.C[:, keep]
+    try:
+        xss = -np.linalg.solve(A + B @ F @ C, B @ F[:, YI.X1])
+    except np.linalg.LinAlgError:
+        return 0.0, float("inf")
+    ac = float(model.ac_row[:9] @ xss[:9] + model.ac_row[9] * xss[keep.index(XI.DR)])
+    return ac, float(xss[XI.H])
+
+
+def static_index(model: IgcModel, F: np.ndarray) -> float:
+    """Penalty (0 = met) for the static guidance targets STATIC_AC_MIN, STATIC_H_MAX."""
+    ac, hd = static_guidance(model, F)
+    return (10.0 * max(0.0, 1.0 - ac / STATIC_AC_MIN)
+            + 5.0 * max(0.0, abs(hd) - STATIC_H_MAX) / STATIC_H_MAX)
+
+
+def _evaluate(model, g, F, zeta_min=0.4, static=False):
     Acl = plant_closed_loop_discrete(model, F, g.dt)
     modes = mode_summary(Acl, dt=g.dt)
-    return modes, damping_index(modes, zeta_min)
+    J = damping_index(modes, zeta_min)
+    if static:
+        J += static_index(model, F)
+    return modes, J
 
 
 def pole_region_penalty(Ad, Bd, C, F, dt, S=None, zeta_min=0.45, sigma_max=-0.05,
@@ -407,25 +504,30 @@ GA_ROW_SCALE = np.array([1.0, 1.0, 0.5])  # elevator [rad], rudder [rad], thrust
 def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
                         zeta_min: float = 0.4, dt: float = SAMPLE_PERIOD,
                         maxiter: int | None = None, popsize: int | None = None,
-                        column_scale: np.ndarray | None = None, extra_models=()):
+                        column_scale: np.ndarray | None = None, extra_models=(),
+                        static: bool = False, gmap: GainMap | None = None):
     """Stage A (the paper's GA): differential evolution over the 21 entries of F (scaled box)
     minimising damping_index of the labelled closed-loop modes (+ 1e-3 |F|^2 to keep the
     gain small), summed over the design model and `extra_models` (other trims the same gain
-    must hold). Returns (F, index, n_evaluations)."""
+    must hold); static: add static_index (the guidance targets) per model.
+    Returns (F, index, n_evaluations)."""
     from scipy.optimize import differential_evolution
 
-    mats = [(*discretize(m.A, m.B, dt), m.C) for m in (model, *extra_models)]
-    S = np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE if column_scale is None else column_scale)
+    models = (model, *extra_models)
+    mats = [(*discretize(m.A, m.B, dt), m.C) for m in models]
+    gmap = gmap or gain_map(column_scale)
 
     def cost(x):
-        F = x.reshape(3, 7) * S
+        F = gmap.F(x)
         J = 1e-3 * float(x @ x)
-        for Ad, Bd, C in mats:
+        for (Ad, Bd, C), m in zip(mats, models, strict=True):
             Acl = Ad + Bd @ F @ C
             r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
             if r >= 1.0:
                 return 100.0 + 100.0 * r
             J += damping_index(mode_summary(Acl, dt=dt), zeta_min)
+            if static:
+                J += static_index(m, F)
         return J
 
     # warm start (deterministic): L-BFGS on a smooth pole-region penalty with analytic
@@ -434,11 +536,26 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
 
     rng = np.random.default_rng(seed)
 
+    def static_smooth(x):
+        J = 0.0
+        for m in models:
+            ac, hd = static_guidance(m, gmap.F(x))
+            J += (max(0.0, 1.0 - ac / STATIC_AC_MIN) ** 2
+                  + (max(0.0, abs(hd) - STATIC_H_MAX) / STATIC_H_MAX) ** 2)
+        return J
+
     def smooth(x):
         J, G = 0.0, np.zeros(21)
+        F = gmap.F(x)
         for Ad, Bd, C in mats:
-            j, g = pole_region_penalty(Ad, Bd, C, x.reshape(3, 7) * S, dt, S)
-            J, G = J + j, G + g
+            j, g = pole_region_penalty(Ad, Bd, C, F, dt)
+            J, G = J + j, G + gmap.grad(g.reshape(3, 7))
+        if static:  # cheap: 13-state solves, central differences
+            J += static_smooth(x)
+            for i in range(21):
+                e = np.zeros(21)
+                e[i] = 1e-6
+                G[i] += (static_smooth(x + e) - static_smooth(x - e)) / 2e-6
         return J, G
 
     x0, f0, nfev = np.zeros(21), cost(np.zeros(21)), 1
@@ -460,46 +577,56 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
     )
     nfev += de.nfev
     if f0 < de.fun:
-        return x0.reshape(3, 7) * S, f0, nfev
-    return de.x.reshape(3, 7) * S, float(de.fun), int(nfev)
+        return gmap.F(x0), f0, nfev
+    return gmap.F(de.x), float(de.fun), int(nfev)
 
 
 def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick: bool = False,
            solver: str = "CLARABEL", zeta_min: float = 0.4, refine_steps: int | None = None,
            index_tolerance: float = 1e-3, maxiter: int | None = None,
            popsize: int | None = None, tracked=(YI.H, YI.X1),
-           column_scale: np.ndarray | None = None, extra_models=()) -> SynthesisResult:
+           column_scale: np.ndarray | None = None, extra_models=(),
+           static: bool = False, d_column=None) -> SynthesisResult:
     """Full design: GA (stage A) -> LMI certificate (P, N_d | F) -> paper LMI (P, F, gamma | N_d),
     alternating while gamma decreases and the damping index stays within index_tolerance of
     its best. Deterministic for a given seed. quick: small GA and one refinement (< 30 s).
     extra_models: further IGC models (other trims) the gain must also stabilise; they enter
-    the GA index and the acceptance of every refinement step (gamma is the design model's)."""
+    the GA index and the acceptance of every refinement step (gamma is the design model's).
+    static: add the static guidance index. d_column: (k, u_ff, y_ff) ties the x1 column to
+    the rest (see gain_map) so a steady miss distance d commands the steady turn a_c = k d."""
     t0 = time.perf_counter()
     weights = weights or Weights()
     refine_steps = refine_steps if refine_steps is not None else (2 if quick else 6)
     gp = generalised_plant(model, weights, tracked=tracked)
     gb = balance(gp)
+    gmap = gain_map(column_scale, d_column)
     F, J0, nfev = ga_stabilising_gain(model, seed, quick, zeta_min, gp.dt, maxiter, popsize,
-                                      column_scale, extra_models)
+                                      column_scale, extra_models, static, gmap)
 
     def evaluate(F):
-        modes, J = _evaluate(model, gp, F, zeta_min)
+        modes, J = _evaluate(model, gp, F, zeta_min, static)
         for m in extra_models:
-            J += _evaluate(m, gp, F, zeta_min)[1]
+            J += _evaluate(m, gp, F, zeta_min, static)[1]
         return modes, J
 
-    free = (np.outer(GA_ROW_SCALE, GA_COLUMN_SCALE if column_scale is None else column_scale)
-            != 0)
     modes, J = evaluate(F)
     history = [{"stage": "ga", "index": J, "evaluations": nfev}]
     Nfix, gam = certificate_fixed_f(gb, F, solver)
     s_used, st_used = solver, "certificate"
-    if Nfix is None or not _verified(gp, F, gam):
-        raise RuntimeError("LMI certificate failed for the GA gain (closed loop not certified)")
-    history.append({"stage": "certificate", "gamma": gam, "index": J})
+    certified = Nfix is not None and _verified(gp, F, gam)
+    if not certified:
+        # numerical failure of the SDP (seen with Clarabel on slow, nearly uncontrollable
+        # closed-loop modes): keep the GA gain, report the swept norm, no refinement
+        if np.max(np.abs(np.linalg.eigvals(closed_loop(gp, F)[0]))) >= 1.0:
+            raise RuntimeError("the GA found no stabilising gain")
+        log.warning("LMI certificate failed for the GA gain; gamma from the frequency sweep")
+        gam = hinf_norm_discrete(*closed_loop(gp, F), gp.dt)[0]
+        s_used, st_used, Nfix = "none", "lmi_certificate_failed_gamma_from_sweep", None
+        refine_steps = 0
+    history.append({"stage": "certificate", "gamma": gam, "index": J, "certified": certified})
     best = (F, gam, Nfix, modes, J)
     for _ in range(refine_steps):
-        F2, g2, s2, st2 = solve_lmi_fixed_n(gb, Nfix, solver, free=free)
+        F2, g2, s2, st2 = solve_lmi_fixed_n(gb, Nfix, solver, gmap=gmap)
         if F2 is None:
             break
         m2, J2 = evaluate(F2)
