@@ -149,7 +149,8 @@ def design_igc(params=None, design_point=PAPER_TRIM, operating_point=LEVEL_TRIM,
         extra_points = () if quick else ROBUST_POINTS
     extra += tuple(design_model(params, *pt, nav_constant=nav_constant,
                                 guidance_sign=guidance_sign) for pt in extra_points)
-    extra += tuple(kinematic_guidance_model(op, ra) for ra in KINEMATIC_RANGES)
+    ranges = (80.0,) if quick else KINEMATIC_RANGES
+    extra += tuple(kinematic_guidance_model(op, ra) for ra in ranges)
     # d column tied to the steady turn at the operating point: a_c = k d, k = PPN's
     # N Va^2 / r_a^2 at r_a = GUIDANCE_RANGE, altitude held (see synthesis.gain_map)
     va = operating_point[0]

@@ -596,7 +596,7 @@ def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick
     the rest (see gain_map) so a steady miss distance d commands the steady turn a_c = k d."""
     t0 = time.perf_counter()
     weights = weights or Weights()
-    refine_steps = refine_steps if refine_steps is not None else (2 if quick else 6)
+    refine_steps = refine_steps if refine_steps is not None else (1 if quick else 6)
     gp = generalised_plant(model, weights, tracked=tracked)
     gb = balance(gp)
     gmap = gain_map(column_scale, d_column)
