@@ -46,7 +46,10 @@ def test_straight_starts_off_the_line_of_sight():
     s = load_scenario(SCENARIOS / "straight.toml", check_fmus=False)
     n, e = s.waypoints[0]
     assert math.degrees(math.atan2(e, n)) > 20.0  # roll-hold first (|rho| > 20 deg)
-    assert len({e for _, e in s.waypoints}) == 1  # one straight line
+    # one straight line: every waypoint collinear with the first two (cross product ~ 0)
+    (n0, e0), (n1, e1) = s.waypoints[0], s.waypoints[1]
+    for n2, e2 in s.waypoints[2:]:
+        assert abs((n1 - n0) * (e2 - e0) - (e1 - e0) * (n2 - n0)) < 1e-9
 
 
 def test_rectangle_is_100_by_200_from_the_origin():
