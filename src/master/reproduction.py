@@ -71,8 +71,8 @@ def straight_rows(summary, ts) -> list[tuple[str, str, str, str]]:
         ("initial roll-hold ends", "about 1.4 s", f"{end:.2f} s", _verdict(abs(end - 1.4) <= 0.5)),
         ("bank in the initial roll-hold", "goes to 10 deg", f"peak {phi_peak:.1f} deg",
          _verdict(abs(phi_peak - 10.0) <= 3.0)),
-        ("rho, d near zero (|rho| < 5 deg, |d| < 2 m for 5 s) from", "about 25 s", f"{settle:.1f} s",
-         _verdict(settle <= 30.0)),
+        ("rho, d near zero (|rho| < 5 deg, |d| < 2 m for 5 s) from", "about 25 s",
+         f"{settle:.1f} s", _verdict(settle <= 30.0)),
         ("elevator", "within -16 deg", f"{m['elevator_min_deg']:.1f} .. "
          f"{m['elevator_max_deg']:.1f} deg", _verdict(m["elevator_min_deg"] >= -16.0)),
         ("rudder", "within 8 deg", f"{m['rudder_min_deg']:.1f} .. {m['rudder_max_deg']:.1f} deg",
@@ -95,7 +95,8 @@ def rectangle_rows(summary, ts) -> list[tuple[str, str, str, str]]:
             k = int(np.argmin(np.abs(ts["time"] - w["time_s"]))) - 1
             d_at_reach.append(abs(ts["supervisor.miss_distance"][max(k, 0)]))
     return [
-        ("waypoints reached", "every one", f"{reached} of {len(wps)}", _verdict(reached == len(wps))),
+        ("waypoints reached", "every one", f"{reached} of {len(wps)}",
+         _verdict(reached == len(wps))),
         ("d, rho at each switch", "oscillate, go to zero on approach",
          f"|d| before each switch: max {max(d_at_reach, default=float('nan')):.1f} m",
          "see plots"),
