@@ -71,7 +71,7 @@ def straight_rows(summary, ts) -> list[tuple[str, str, str, str]]:
         ("initial roll-hold ends", "about 1.4 s", f"{end:.2f} s", _verdict(abs(end - 1.4) <= 0.5)),
         ("bank in the initial roll-hold", "goes to 10 deg", f"peak {phi_peak:.1f} deg",
          _verdict(abs(phi_peak - 10.0) <= 3.0)),
-        ("rho, d near zero (|rho| < 5 deg, |d| < 2 m for 5 s) from", "about 25 s",
+        ("rho, d near zero (abs(rho) < 5 deg, abs(d) < 2 m for 5 s) from", "about 25 s",
          f"{settle:.1f} s", _verdict(settle <= 30.0)),
         ("elevator", "within -16 deg", f"{m['elevator_min_deg']:.1f} .. "
          f"{m['elevator_max_deg']:.1f} deg", _verdict(m["elevator_min_deg"] >= -16.0)),
@@ -98,7 +98,7 @@ def rectangle_rows(summary, ts) -> list[tuple[str, str, str, str]]:
         ("waypoints reached", "every one", f"{reached} of {len(wps)}",
          _verdict(reached == len(wps))),
         ("d, rho at each switch", "oscillate, go to zero on approach",
-         f"|d| before each switch: max {max(d_at_reach, default=float('nan')):.1f} m",
+         f"abs(d) just before each switch: max {max(d_at_reach, default=float('nan')):.1f} m",
          "see plots"),
         ("airspeed", "mostly 7 .. 8.5 m/s", f"{m['airspeed_min']:.2f} .. {m['airspeed_max']:.2f}"
          f" m/s; {100 * inside:.0f} % of the time in 7 .. 8.5", _verdict(inside >= 0.8)),
