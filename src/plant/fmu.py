@@ -98,6 +98,15 @@ class MavPlantSlave(MavFmuBase):
     def setup(self, t0: float) -> None:
         self._t0 = t0
 
+    def enter_initialization(self) -> None:
+        # outputs are valid in initialization mode (from init_*), so a master's
+        # outputs -> inputs pass there hands the real initial state on; exit recomputes them
+        # with whatever was set during initialization mode
+        try:
+            self.exit_initialization()
+        except InputError:
+            pass  # a host may still set parameters in initialization mode: exit decides
+
     def exit_initialization(self) -> None:
         self._params = load_params(self.param_file or None)
         x = [0.0] * N_STATES

@@ -267,7 +267,7 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
     """
     if state.mission_complete:
         return state
-    s = asdict(state)
+    s = dict(state.__dict__)  # a shallow copy of the frozen fields (asdict deep-copies: 15 us)
     for _ in range(len(params.waypoints) + 1):
         if s["mission_complete"]:
             break

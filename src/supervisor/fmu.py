@@ -17,6 +17,7 @@ import math
 from dataclasses import fields
 
 from fmikit.base import MavFmuBase, SampleClock
+from fmikit.errors import InputError
 from supervisor.algorithm import (
     SupervisorInputs,
     SupervisorOutputs,
@@ -131,6 +132,14 @@ class WaypointSupervisorSlave(MavFmuBase):
     # ---------------------------------------------------------------- hooks
     def setup(self, t0: float) -> None:
         self._t0 = float(t0)
+
+    def enter_initialization(self) -> None:
+        # outputs are valid in initialization mode (from the parameters and the input start
+        # values), so a master's outputs -> inputs pass there sees real values, not zeros
+        try:
+            self.exit_initialization()
+        except InputError:
+            pass  # a host may still set parameters in initialization mode: exit decides
 
     def exit_initialization(self) -> None:
         self._params = self._build_params()
