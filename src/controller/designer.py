@@ -14,6 +14,7 @@ from controller.modes import continuous_poles, mode_summary
 from controller.synthesis import (
     SAMPLE_PERIOD,
     closed_loop,
+    delayed_radius,
     design,
     discretize,
     generalised_plant,
@@ -44,6 +45,10 @@ GUIDANCE_RANGE = 40.0
 ROBUST_POINTS = ((7.0, 0.0, 0.0), (9.0, 0.0, 0.0), (8.0, 0.8, 0.0), (7.0, 0.8, 0.0))
 LIMITS = {"u_min": [np.deg2rad(-35.0), np.deg2rad(-25.0), 0.0],
           "u_max": [np.deg2rad(15.0), np.deg2rad(25.0), 0.45]}  # paper sec. V
+#: trims whose loop with one extra sample of computational delay (command from y_k applied at
+#: t_{k+1}: a real autopilot's compute/transport delay, and Jacobi co-simulation stepping)
+#: must be Schur stable too; the full design adds these to the design and operating points
+DELAY_POINTS = ROBUST_POINTS + ((9.0, 0.8, 0.0), (8.0, 0.4, 0.0))
 #: roll-hold: W1/W2 act on (h, phi) instead of (h, x1); gains per m and per rad
 ROLLHOLD_WEIGHTS = Weights(w1_gain=(1.0, 2.0), w2_gain=(0.2, 0.2))
 
@@ -126,10 +131,30 @@ def gain_document(kind: str, res, model: IgcModel, op_model: IgcModel, quick: bo
         "status": res.status,
         "history": res.history,
         "design_time_s": res.elapsed_s,
+        "delay_margin": delay_margin(res.F, model, op_model),
         "design_model": {"Ad": Ad, "Bd": Bd, "C": op_model.C,
                          "note": "discrete (ZOH, sample_period) 15-state model at 'trim'"},
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+
+
+def delay_margin(F: np.ndarray, model: IgcModel, op_model: IgcModel) -> dict:
+    """Spectral radius of the loop with 0 and 1 extra sample of computational delay at the
+    design trim and at the operating point (independent numpy eigenvalues)."""
+    out = {"note": "spectral radius of the discrete loop (ZOH, sample_period) with the command"
+                   " computed from y_k applied at t_k (0 extra samples, as deployed) and at"
+                   " t_(k+1) (1 extra sample); the design requires both < 1 (GA index and"
+                   " refinement acceptance). The LMI certificate and gamma are for the"
+                   " no-delay loop only."}
+    for name, m in (("design_trim", model), ("operating_point", op_model)):
+        out[name] = _margin_entry(m, F)
+    return out
+
+
+def _margin_entry(m: IgcModel, F: np.ndarray) -> dict:
+    return {"trim": [m.trim.airspeed, m.trim.turn_rate, m.trim.climb_rate],
+            "extra_samples_0": delayed_radius(m, F, delay=0),
+            "extra_samples_1": delayed_radius(m, F, delay=1)}
 
 
 def design_igc(params=None, design_point=PAPER_TRIM, operating_point=LEVEL_TRIM, seed=1,
@@ -149,6 +174,10 @@ def design_igc(params=None, design_point=PAPER_TRIM, operating_point=LEVEL_TRIM,
         extra_points = () if quick else ROBUST_POINTS
     extra += tuple(design_model(params, *pt, nav_constant=nav_constant,
                                 guidance_sign=guidance_sign) for pt in extra_points)
+    delayed = (model,) + (() if op is model else (op,))
+    if not quick:
+        delayed += tuple(design_model(params, *pt, nav_constant=nav_constant,
+                                      guidance_sign=guidance_sign) for pt in DELAY_POINTS)
     ranges = (80.0,) if quick else KINEMATIC_RANGES
     extra += tuple(kinematic_guidance_model(op, ra) for ra in ranges)
     # d column tied to the steady turn at the operating point: a_c = k d, k = PPN's
@@ -157,7 +186,7 @@ def design_igc(params=None, design_point=PAPER_TRIM, operating_point=LEVEL_TRIM,
     k = nav_constant * va**2 / GUIDANCE_RANGE**2
     _, u_ff, y_ff = steady_state(op, "ac")
     res = design(model, weights, seed=seed, quick=quick, extra_models=extra,
-                 d_column=(k, u_ff, y_ff))
+                 d_column=(k, u_ff, y_ff), delayed_models=delayed)
     doc = gain_document("igc", res, model, op, quick, (YI.H, YI.X1))
     doc["guidance_sign"] = guidance_sign
     doc["static_guidance"] = {
@@ -177,10 +206,15 @@ def design_rollhold(params=None, design_point=LEVEL_TRIM, seed=1, quick=False):
     from controller.plantmodel import design_model
 
     model = rollhold_model(design_model(params, *design_point))  # guidance rows cut anyway
+    # the same gain must also hold the paper's banked climbing trim, with and without one
+    # extra sample of computational delay
+    other = rollhold_model(design_model(params, *PAPER_TRIM))
     colscale = np.array([0.5, 1.0, 0.2, 0.5, 0.5, 1.0, 0.0])
     res = design(model, ROLLHOLD_WEIGHTS, seed=seed, quick=quick, tracked=(YI.H, YI.PHI),
-                 column_scale=colscale)
+                 column_scale=colscale, extra_models=(other,),
+                 delayed_models=(model, other))
     doc = gain_document("rollhold", res, model, model, quick, (YI.H, YI.PHI))
+    doc["delay_margin"]["paper_trim"] = _margin_entry(other, res.F)
     _, u_ff, y_ff = steady_state(model, "phi")
     doc["feedforward"] = {"signal": "phi_ref", "u": u_ff, "y": y_ff,
                           "note": "linear steady banked turn per rad of (phi_ref - phi_trim),"

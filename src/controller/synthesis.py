@@ -47,6 +47,9 @@ __all__ = [
     "SynthesisResult",
     "generalised_plant",
     "discretize",
+    "delay_augment",
+    "delayed_radius",
+    "delay_index",
     "closed_loop",
     "hinf_norm_discrete",
     "damping_index",
@@ -70,6 +73,56 @@ def discretize(A, B, dt):
     M[:n, n:] = B
     E = expm(M * dt)
     return E[:n, :n], E[:n, n:]
+
+
+def delay_augment(Ad, Bd, C, delay: int = 1):
+    """Discrete plant with `delay` extra samples of computational delay on the command (the
+    standard model: U computed from y_k is applied over [t_{k+delay}, t_{k+delay+1})):
+    x_{k+1} = Ad x_k + Bd u_{k-delay}. State [x, u_{k-delay}, ..., u_{k-1}]; the static law
+    u_k = F C x_k closes as Ad_a + Bd_a F C_a. Returns (Ad_a, Bd_a, C_a)."""
+    if delay <= 0:
+        return Ad, Bd, C
+    n, m = Bd.shape
+    N = n + delay * m
+    Aa = np.zeros((N, N))
+    Aa[:n, :n] = Ad
+    Aa[:n, n:n + m] = Bd
+    for i in range(delay - 1):  # shift register u_{k-delay} <- ... <- u_{k-1}
+        Aa[n + i * m:n + (i + 1) * m, n + (i + 1) * m:n + (i + 2) * m] = np.eye(m)
+    Ba = np.zeros((N, m))
+    Ba[N - m:] = np.eye(m)
+    Ca = np.hstack([C, np.zeros((C.shape[0], delay * m))])
+    return Aa, Ba, Ca
+
+
+def delayed_radius(model, F, dt=SAMPLE_PERIOD, delay: int = 1) -> float:
+    """Spectral radius of the static-output-feedback loop with `delay` extra samples."""
+    Aa, Ba, Ca = delay_augment(*discretize(model.A, model.B, dt), model.C, delay)
+    return float(np.max(np.abs(np.linalg.eigvals(Aa + Ba @ F @ Ca))))
+
+
+#: pole region the delayed loops must meet (GA index + refinement acceptance): Schur stable
+#: with the no-delay index's margin (radius 0.9995), and every oscillatory pole faster than
+#: DELAY_FAST rad/s (the modes the delay acts on; the slow ones are scored without delay)
+#: damped at least DELAY_ZETA_MIN
+DELAY_RADIUS_MAX = 0.9995
+DELAY_ZETA_MIN = 0.15
+DELAY_FAST = 3.0  # rad/s
+
+
+def delay_index(Acl: np.ndarray, dt: float, radius_max: float = DELAY_RADIUS_MAX,
+                zeta_min: float = DELAY_ZETA_MIN) -> float:
+    """Penalty (0 = met) on the poles of a delay-augmented closed loop: radius above
+    radius_max and oscillatory poles with damping (of ln(z)/dt) below zeta_min."""
+    z = np.linalg.eigvals(Acl)
+    az = np.abs(z)
+    J = 1e5 * float(np.sum(np.maximum(0.0, az - radius_max) ** 2))
+    s = np.log(np.where(az < 1e-300, 1e-300, z)) / dt
+    osc = (np.abs(s.imag) > 1e-6) & (np.abs(s) > DELAY_FAST)
+    if np.any(osc):
+        zeta = -s.real[osc] / np.abs(s[osc])
+        J += 10.0 * float(np.sum(np.maximum(0.0, zeta_min - zeta) ** 2))
+    return J
 
 
 @dataclass(frozen=True)
@@ -505,16 +558,20 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
                         zeta_min: float = 0.4, dt: float = SAMPLE_PERIOD,
                         maxiter: int | None = None, popsize: int | None = None,
                         column_scale: np.ndarray | None = None, extra_models=(),
-                        static: bool = False, gmap: GainMap | None = None):
+                        static: bool = False, gmap: GainMap | None = None,
+                        delayed_models=(), delay: int = 1):
     """Stage A (the paper's GA): differential evolution over the 21 entries of F (scaled box)
     minimising damping_index of the labelled closed-loop modes (+ 1e-3 |F|^2 to keep the
     gain small), summed over the design model and `extra_models` (other trims the same gain
-    must hold); static: add static_index (the guidance targets) per model.
+    must hold); static: add static_index (the guidance targets) per model; delayed_models:
+    models whose loop closed with `delay` extra samples of computational delay (see
+    delay_augment) must be Schur stable too, scored by delay_index.
     Returns (F, index, n_evaluations)."""
     from scipy.optimize import differential_evolution
 
     models = (model, *extra_models)
     mats = [(*discretize(m.A, m.B, dt), m.C) for m in models]
+    dmats = [delay_augment(*discretize(m.A, m.B, dt), m.C, delay) for m in delayed_models]
     gmap = gmap or gain_map(column_scale)
 
     def cost(x):
@@ -528,6 +585,12 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
             J += damping_index(mode_summary(Acl, dt=dt), zeta_min)
             if static:
                 J += static_index(m, F)
+        for Ad, Bd, C in dmats:  # delayed loops: unstable ranks below any stable gain
+            Acl = Ad + Bd @ F @ C
+            r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+            if r >= 1.0:
+                return 50.0 + 40.0 * r
+            J += delay_index(Acl, dt)
         return J
 
     # warm start (deterministic): L-BFGS on a smooth pole-region penalty with analytic
@@ -549,6 +612,10 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
         F = gmap.F(x)
         for Ad, Bd, C in mats:
             j, g = pole_region_penalty(Ad, Bd, C, F, dt)
+            J, G = J + j, G + gmap.grad(g.reshape(3, 7))
+        for Ad, Bd, C in dmats:
+            j, g = pole_region_penalty(Ad, Bd, C, F, dt, zeta_min=DELAY_ZETA_MIN,
+                                       sigma_max=-0.01, radius_max=DELAY_RADIUS_MAX)
             J, G = J + j, G + gmap.grad(g.reshape(3, 7))
         if static:  # cheap: 13-state solves, central differences
             J += static_smooth(x)
@@ -586,14 +653,18 @@ def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick
            index_tolerance: float = 1e-3, maxiter: int | None = None,
            popsize: int | None = None, tracked=(YI.H, YI.X1),
            column_scale: np.ndarray | None = None, extra_models=(),
-           static: bool = False, d_column=None) -> SynthesisResult:
+           static: bool = False, d_column=None, delayed_models=(),
+           delay: int = 1) -> SynthesisResult:
     """Full design: GA (stage A) -> LMI certificate (P, N_d | F) -> paper LMI (P, F, gamma | N_d),
     alternating while gamma decreases and the damping index stays within index_tolerance of
     its best. Deterministic for a given seed. quick: small GA and one refinement (< 30 s).
     extra_models: further IGC models (other trims) the gain must also stabilise; they enter
     the GA index and the acceptance of every refinement step (gamma is the design model's).
     static: add the static guidance index. d_column: (k, u_ff, y_ff) ties the x1 column to
-    the rest (see gain_map) so a steady miss distance d commands the steady turn a_c = k d."""
+    the rest (see gain_map) so a steady miss distance d commands the steady turn a_c = k d.
+    delayed_models: models whose loop with `delay` extra samples of computational delay must
+    also be Schur stable (GA index and acceptance of every refinement step; the LMI
+    certificate and gamma remain those of the no-delay design loop)."""
     t0 = time.perf_counter()
     weights = weights or Weights()
     refine_steps = refine_steps if refine_steps is not None else (1 if quick else 6)
@@ -601,12 +672,19 @@ def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick
     gb = balance(gp)
     gmap = gain_map(column_scale, d_column)
     F, J0, nfev = ga_stabilising_gain(model, seed, quick, zeta_min, gp.dt, maxiter, popsize,
-                                      column_scale, extra_models, static, gmap)
+                                      column_scale, extra_models, static, gmap,
+                                      delayed_models, delay)
+    dmats = [delay_augment(*discretize(m.A, m.B, gp.dt), m.C, delay) for m in delayed_models]
 
     def evaluate(F):
         modes, J = _evaluate(model, gp, F, zeta_min, static)
         for m in extra_models:
             J += _evaluate(m, gp, F, zeta_min, static)[1]
+        for Ad, Bd, C in dmats:
+            Acl = Ad + Bd @ F @ C
+            if np.max(np.abs(np.linalg.eigvals(Acl))) >= 1.0:
+                J += 1e3
+            J += delay_index(Acl, gp.dt)
         return modes, J
 
     modes, J = evaluate(F)
