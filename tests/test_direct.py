@@ -52,13 +52,10 @@ def _fmu_run(path: Path):
     return run_system(system, options, interfaces)
 
 
-#: Row 0 (after initialisation) of these signals differs for a known reason outside the
-#: direct loop: the engine's one outputs->inputs pass runs inside initialization mode,
-#: before the IgcController FMU computes its initial command (it does so in
-#: exit_initialization), so the plant publishes thrust = sat(0 N) = 0 at t = 0 while the
-#: direct loop publishes the trim thrust it will hold. From row 1 on the plant steps with
-#: the controller's real command in both. Reported to the master/controller owners.
-KNOWN_ROW0 = {"plant.thrust"}
+#: Row 0 (after initialisation) used to differ in plant.thrust: the engine's one
+#: outputs->inputs pass runs inside initialization mode, and the FMUs published their
+#: initial outputs only at exit. They now publish them at enter too, so no row is exempt.
+KNOWN_ROW0: set[str] = set()
 
 
 def _compare(fmu, direct):
