@@ -34,14 +34,16 @@ def load_run(folder: Path) -> tuple[dict, dict[str, np.ndarray]]:
     return summary, {h: data[:, i] for i, h in enumerate(header)}
 
 
-def _first_roll_hold(ts) -> tuple[float, float]:
-    """End time [s] of the initial roll-hold episode and the peak |phi| [deg] in it + 2 s."""
+def _first_roll_hold(ts) -> tuple[float, float, float]:
+    """End time [s] of the initial roll-hold episode, the peak |phi| [deg] during it, and
+    the peak |phi| [deg] in the 2 s after it (the transition to IGC)."""
     t, mode, phi = ts["time"], ts["supervisor.mode"], ts["plant.phi"]
     if mode[0] < 0.5:
-        return 0.0, float("nan")
+        return 0.0, float("nan"), float("nan")
     end = t[np.argmax(mode < 0.5)] if np.any(mode < 0.5) else t[-1]
-    window = t <= end + 2.0
-    return float(end), float(np.max(np.abs(phi[window])) * _DEG)
+    during = np.abs(phi[t <= end]) * _DEG
+    after = np.abs(phi[(t > end) & (t <= end + 2.0)]) * _DEG
+    return float(end), float(np.max(during)), float(np.max(after, initial=0.0))
 
 
 def _settled_time(ts, rho_deg: float = 5.0, d_m: float = 2.0, hold_s: float = 5.0) -> float:
@@ -63,13 +65,14 @@ def _settled_time(ts, rho_deg: float = 5.0, d_m: float = 2.0, hold_s: float = 5.
 
 def straight_rows(summary, ts) -> list[tuple[str, str, str, str]]:
     m = summary["metrics"]
-    end, phi_peak = _first_roll_hold(ts)
+    end, phi_peak, phi_after = _first_roll_hold(ts)
     settle = _settled_time(ts)
     wps = summary["waypoints"]
     reached = sum(w["status"] == "reached" for w in wps)
     return [
         ("initial roll-hold ends", "about 1.4 s", f"{end:.2f} s", _verdict(abs(end - 1.4) <= 0.5)),
-        ("bank in the initial roll-hold", "goes to 10 deg", f"peak {phi_peak:.1f} deg",
+        ("bank in the initial roll-hold", "goes to 10 deg",
+         f"peak {phi_peak:.1f} deg (then {phi_after:.1f} deg in the 2 s after)",
          _verdict(abs(phi_peak - 10.0) <= 3.0)),
         ("rho, d near zero (abs(rho) < 5 deg, abs(d) < 2 m for 5 s) from", "about 25 s",
          f"{settle:.1f} s", _verdict(settle <= 30.0)),
