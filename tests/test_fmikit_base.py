@@ -179,3 +179,43 @@ def test_sample_clock_on_integer_grid():
     assert SampleClock(0.02).is_multiple(0.06) and not SampleClock(0.02).is_multiple(0.03)
     with pytest.raises(FmuDefinitionError):
         SampleClock(0.0)
+
+
+class Early(MavFmuBase):
+    """Publishes y = 2 * gain at initialisation; a negative gain is bad input."""
+
+    early_outputs = True
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.add_real("gain", "parameter", "1", "gain (must be >= 0)", start=1.0)
+        self.add_real("y", "output", "m", "2 * gain")
+        self.exits = 0
+
+    def exit_initialization(self):
+        from fmikit.errors import InputError
+        self.exits += 1
+        if self.gain < 0:
+            raise InputError(f"parameter 'gain' must be >= 0, got {self.gain}")
+        self.y = 2.0 * self.gain
+
+    def step(self, t, dt):
+        pass
+
+
+def test_early_outputs_are_valid_in_initialization_mode():
+    s = Early(instance_name="e", resources="")
+    s.gain = 3.0
+    s.enter_initialization_mode()
+    assert s.y == 6.0 and s.exits == 1  # readable before exit
+    s.exit_initialization_mode()
+    assert s.exits == 2
+
+
+def test_early_outputs_defer_bad_parameters_to_exit():
+    """A host may still fix a parameter in initialization mode: enter must not fail on it."""
+    s = Early(instance_name="e", resources="")
+    s.gain = -1.0
+    s.enter_initialization_mode()  # deferred
+    with pytest.raises(FmuCallError, match="gain' must be >= 0"):
+        s.exit_initialization_mode()

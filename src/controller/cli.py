@@ -8,27 +8,14 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 from pathlib import Path
 
 from fmikit.errors import InputError
+from plant.cli import finite_arg
 
 __all__ = ["add_arguments_design", "run_design"]
 
 log = logging.getLogger(__name__)
-
-
-def _finite(name):
-    def conv(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"{name} must be finite, got {text!r}")
-        return v
-
-    return conv
 
 
 def add_arguments_design(p: argparse.ArgumentParser) -> None:
@@ -40,13 +27,13 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rollhold-out", default=None, metavar="FILE",
                    help="roll-hold gain file (default: next to --out, rollhold_gain.json)")
     p.add_argument("--no-rollhold", action="store_true", help="design the IGC gain only")
-    p.add_argument("--airspeed", type=_finite("--airspeed"), default=8.0, metavar="V",
+    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=8.0, metavar="V",
                    help="design-point airspeed [m/s] (default 8, the paper's)")
-    p.add_argument("--turn-rate", type=_finite("--turn-rate"), default=0.8, metavar="R",
+    p.add_argument("--turn-rate", type=finite_arg("--turn-rate"), default=0.8, metavar="R",
                    help="design-point turn rate [rad/s] (default 0.8, the paper's)")
-    p.add_argument("--climb-rate", type=_finite("--climb-rate"), default=1.0, metavar="C",
+    p.add_argument("--climb-rate", type=finite_arg("--climb-rate"), default=1.0, metavar="C",
                    help="design-point climb rate [m/s] (default 1, the paper's)")
-    p.add_argument("--nav-constant", type=_finite("--nav-constant"), default=3.0, metavar="N",
+    p.add_argument("--nav-constant", type=finite_arg("--nav-constant"), default=3.0, metavar="N",
                    help="PPN navigation constant N (default 3, the paper's)")
     p.add_argument("--guidance-sign", type=float, choices=(-1.0, 1.0), default=-1.0,
                    help="sigma in x2' = sigma (N-1) a_c: -1 physical kinematics (default), "

@@ -25,7 +25,6 @@ import numpy as np
 from controller.gains import load_gain_file
 from controller.law import LawInput, LawParams, initial_state, update
 from fmikit.base import MavFmuBase, SampleClock
-from fmikit.errors import InputError
 
 __all__ = ["IgcControllerSlave"]
 
@@ -49,6 +48,7 @@ class IgcControllerSlave(MavFmuBase):
     description = ("Integrated guidance and control law U = U_trim + F (Y - Y_trim - R), "
                    "static output feedback H-infinity gain, IGC / roll-hold modes, saturated")
     default_step_size = SAMPLE_PERIOD
+    early_outputs = True  # the trim command is readable in initialization mode
     can_handle_variable_step = False
 
     def __init__(self, **kwargs):
@@ -97,14 +97,6 @@ class IgcControllerSlave(MavFmuBase):
         return LawParams(igc=igc, rollhold=rh)
 
     # ---------------------------------------------------------------- hooks
-    def enter_initialization(self) -> None:
-        # the initial (trim) command is an output already in initialization mode, so a
-        # master's outputs -> inputs pass there hands it to the plant (not 0 N of thrust)
-        try:
-            self.exit_initialization()
-        except InputError:
-            pass  # a host may still set the gain file in initialization mode: exit decides
-
     def exit_initialization(self) -> None:
         self._params = self._load()
         self._clock = SampleClock(float(self.sample_period))

@@ -38,7 +38,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 
-from fmikit.errors import FmuDefinitionError, FmuStateError
+from fmikit.errors import FmuDefinitionError, FmuStateError, InputError
 
 __all__ = ["UNITS", "FmuCallError", "MavFmuBase", "SampleClock"]
 
@@ -131,6 +131,9 @@ class MavFmuBase(Fmi2Slave):
         direct_feedthrough: False (default) writes `dependencies=""` on every output.
             Set True if an output depends on an input of the same step.
         description: model description text.
+        early_outputs: True runs `exit_initialization` already at
+            fmi2EnterInitializationMode too (an InputError there is deferred to exit), so
+            the initial outputs can be read in initialization mode.
 
     Hooks (override; none is called by the host directly):
         step(t, dt): advance from t to t + dt [s]. Return None/True for success,
@@ -148,6 +151,7 @@ class MavFmuBase(Fmi2Slave):
     can_handle_variable_step: ClassVar[bool] = True
     direct_feedthrough: ClassVar[bool] = False
     description: ClassVar[str | None] = None
+    early_outputs: ClassVar[bool] = False
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -316,7 +320,17 @@ class MavFmuBase(Fmi2Slave):
         self._guarded("fmi2SetupExperiment", self.setup, start_time)
 
     def enter_initialization_mode(self):
-        self._guarded("fmi2EnterInitializationMode", self.enter_initialization)
+        self._guarded("fmi2EnterInitializationMode", self._enter_initialization)
+
+    def _enter_initialization(self) -> None:
+        self.enter_initialization()
+        if self.early_outputs:
+            # outputs valid in initialization mode (FMI 2.0 lets a host read them there), so
+            # a master's outputs -> inputs pass hands on real initial values, not zeros
+            try:
+                self.exit_initialization()
+            except InputError:
+                pass  # a host may still set parameters in initialization mode: exit decides
 
     def exit_initialization_mode(self):
         self._guarded("fmi2ExitInitializationMode", self.exit_initialization)

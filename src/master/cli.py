@@ -33,7 +33,8 @@ _COMMANDS: dict[str, tuple[str, str]] = {
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mav-igc",
-        description="Integrated guidance and control of a 150 mm MAV as FMI co-simulation components.",
+        description=("Integrated guidance and control of a 150 mm MAV as FMI co-simulation "
+                     "components."),
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)

@@ -9,7 +9,7 @@ import math
 from fmikit.errors import InputError
 
 __all__ = ["add_arguments_trim", "run_trim", "add_arguments_modes", "run_modes",
-           "PAPER_TRIM", "PAPER_OPEN_LOOP", "open_loop_report"]
+           "PAPER_TRIM", "PAPER_OPEN_LOOP", "open_loop_report", "finite_arg"]
 
 #: paper, table "Initial conditions used for the non-linear simulation" (straight level, 8 m/s)
 PAPER_TRIM = {"airspeed": 8.0, "alpha": 0.2286, "beta": -0.0532, "theta": 0.2304,
@@ -22,7 +22,8 @@ PAPER_OPEN_LOOP = {"short_period": {"wn": 35.6, "zeta": 0.285},
                    "roll_subsidence": {"pole": -2.44}, "spiral": {"pole": 1.51}}
 
 
-def _finite(name: str):
+def finite_arg(name: str):
+    """argparse type: a finite float, with an error naming the option."""
     def conv(text: str) -> float:
         try:
             v = float(text)
@@ -35,11 +36,11 @@ def _finite(name: str):
 
 
 def _condition_args(p: argparse.ArgumentParser, turn_default: float, climb_default: float):
-    p.add_argument("--airspeed", type=_finite("--airspeed"), default=8.0, metavar="V",
+    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=8.0, metavar="V",
                    help="airspeed [m/s] (default 8)")
-    p.add_argument("--turn-rate", type=_finite("--turn-rate"), default=turn_default,
+    p.add_argument("--turn-rate", type=finite_arg("--turn-rate"), default=turn_default,
                    metavar="R", help=f"turn rate psi_dot [rad/s] (default {turn_default})")
-    p.add_argument("--climb-rate", type=_finite("--climb-rate"), default=climb_default,
+    p.add_argument("--climb-rate", type=finite_arg("--climb-rate"), default=climb_default,
                    metavar="C", help=f"climb rate [m/s] (default {climb_default})")
     p.add_argument("--params", default=None, metavar="FILE",
                    help="plant data file (default: the packaged mav150.toml)")

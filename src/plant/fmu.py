@@ -57,6 +57,7 @@ class MavPlantSlave(MavFmuBase):
                    "aerodynamics with propeller torque, gyroscopic and slipstream effects, "
                    "second-order servos, actuator limits, GPS held between fixes")
     default_step_size = 0.02
+    early_outputs = True  # initial outputs readable in initialization mode
     can_handle_variable_step = True
 
     def __init__(self, **kwargs):
@@ -97,15 +98,6 @@ class MavPlantSlave(MavFmuBase):
     # -------------------------------------------------------------- FMI hooks
     def setup(self, t0: float) -> None:
         self._t0 = t0
-
-    def enter_initialization(self) -> None:
-        # outputs are valid in initialization mode (from init_*), so a master's
-        # outputs -> inputs pass there hands the real initial state on; exit recomputes them
-        # with whatever was set during initialization mode
-        try:
-            self.exit_initialization()
-        except InputError:
-            pass  # a host may still set parameters in initialization mode: exit decides
 
     def exit_initialization(self) -> None:
         self._params = load_params(self.param_file or None)

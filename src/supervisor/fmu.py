@@ -17,7 +17,6 @@ import math
 from dataclasses import fields
 
 from fmikit.base import MavFmuBase, SampleClock
-from fmikit.errors import InputError
 from supervisor.algorithm import (
     SupervisorInputs,
     SupervisorOutputs,
@@ -51,6 +50,7 @@ class WaypointSupervisorSlave(MavFmuBase):
     description = ("Waypoint supervisor, Algorithm I of Harikumar et al.: guidance geometry "
                    "(rho, range, miss distance), roll-hold/IGC mode, waypoint switching")
     default_step_size = 0.02
+    early_outputs = True  # initial outputs readable in initialization mode
     can_handle_variable_step = True
 
     def __init__(self, **kwargs):
@@ -132,14 +132,6 @@ class WaypointSupervisorSlave(MavFmuBase):
     # ---------------------------------------------------------------- hooks
     def setup(self, t0: float) -> None:
         self._t0 = float(t0)
-
-    def enter_initialization(self) -> None:
-        # outputs are valid in initialization mode (from the parameters and the input start
-        # values), so a master's outputs -> inputs pass there sees real values, not zeros
-        try:
-            self.exit_initialization()
-        except InputError:
-            pass  # a host may still set parameters in initialization mode: exit decides
 
     def exit_initialization(self) -> None:
         self._params = self._build_params()
