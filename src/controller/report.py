@@ -10,7 +10,8 @@ from controller.gains import load_gain_file
 from controller.modes import mode_summary
 from controller.synthesis import SAMPLE_PERIOD, discretize
 
-__all__ = ["igc_open_loop_modes", "closed_loop_modes", "run_modes", "PAPER_CLOSED_LOOP"]
+__all__ = ["igc_open_loop_modes", "closed_loop_modes", "run_modes", "PAPER_CLOSED_LOOP",
+           "PAPER_OPEN_LOOP_IGC"]
 
 #: paper, table "Poles of closed loop IGC linear state space model"
 PAPER_CLOSED_LOOP = {
@@ -19,6 +20,14 @@ PAPER_CLOSED_LOOP = {
     "spiral": {"pole": -3.24}, "altitude": {"pole": -1.50},
     "guidance": {"wn": 0.1, "zeta": 0.343}, "elevator_servo": {"wn": 44.4, "zeta": 0.671},
     "rudder_servo": {"wn": 49.5, "zeta": 0.603},
+}
+#: paper, table "Poles of linear state space model - IGC framework" (open loop; the poles
+#: of h, x1 and x2 are at the origin)
+PAPER_OPEN_LOOP_IGC = {
+    "short_period": {"wn": 35.6, "zeta": 0.285}, "phugoid": {"wn": 1.15, "zeta": 0.219},
+    "dutch_roll": {"wn": 43.8, "zeta": 0.337}, "roll_subsidence": {"pole": -2.44},
+    "spiral": {"pole": 1.51}, "altitude": {"pole": 0.0}, "guidance": {"wn": 0.0, "zeta": None},
+    "elevator_servo": {"wn": 48.7, "zeta": 0.742}, "rudder_servo": {"wn": 48.7, "zeta": 0.742},
 }
 KEYS = ("short_period", "phugoid", "dutch_roll", "roll_subsidence", "spiral", "altitude",
         "guidance", "elevator_servo", "rudder_servo")
@@ -83,6 +92,8 @@ def _fmt(v):
     if v is None:
         return "-"
     if "wn" in v:
+        if abs(v["wn"]) < 1e-9:  # a double pole at the origin (open-loop guidance states)
+            return "0, 0 (origin)"
         return f"{v['wn']:7.2f} rad/s, {v['zeta']:6.3f}"
     return f"{v['pole']:+8.3f} 1/s"
 
@@ -101,7 +112,7 @@ def run_modes(args) -> int:
     else:
         rep = igc_open_loop_modes(params, args.airspeed, args.turn_rate, args.climb_rate)
         title = "Open-loop modes of the 15-state IGC model"
-        paper = {}
+        paper = PAPER_OPEN_LOOP_IGC
     if args.json:
         print(json.dumps(rep))
         return 0
