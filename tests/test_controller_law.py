@@ -156,3 +156,19 @@ def test_fmu_runtime_imports_only_numpy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=Path(__file__).parent, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_invalid_mode_is_rejected_not_flown_as_igc():
+    """The mode input is 0 (IGC) or 1 (roll-hold); anything else is a wiring error that must
+    surface (it used to be flown silently as IGC)."""
+    from controller.law import ModeError
+
+    params = _params()
+    u = np.zeros(len(LawInput))
+    u[LawInput.H_REF] = 20.0
+    for bad in (2.0, -1.0, 0.5):
+        u[LawInput.MODE] = bad
+        with pytest.raises(ModeError, match="input 'mode' must be 0"):
+            command(u, params)
+    u[LawInput.MODE] = 1.0
+    assert np.all(np.isfinite(command(u, params)))

@@ -24,8 +24,10 @@ from enum import IntEnum
 import numpy as np
 
 from controller.gains import GainFile
+from fmikit.errors import InputError
 
-__all__ = ["LawInput", "Mode", "LawParams", "command", "update", "output", "initial_state"]
+__all__ = ["LawInput", "Mode", "ModeError", "LawParams", "command", "update", "output",
+           "initial_state"]
 
 
 class LawInput(IntEnum):
@@ -41,6 +43,10 @@ class LawInput(IntEnum):
     MODE = 7  # 0 IGC, 1 roll-hold
     PHI_REF = 8  # rad
     H_REF = 9  # m
+
+
+class ModeError(InputError):
+    """The supervisor's mode input is neither IGC nor roll-hold."""
 
 
 class Mode(IntEnum):
@@ -64,7 +70,10 @@ def command(u, params: LawParams) -> np.ndarray:
     dphi_r) with dphi_r = phi_ref - phi_trim, so phi = phi_ref is an equilibrium of the
     linear loop (the SOF alone has no integral action on phi)."""
     u = np.asarray(u, dtype=float)
-    roll = int(round(float(u[LawInput.MODE]))) == Mode.ROLL_HOLD
+    mode = float(u[LawInput.MODE])
+    if mode != Mode.IGC and mode != Mode.ROLL_HOLD:
+        raise ModeError(f"input 'mode' must be 0 (IGC) or 1 (roll-hold), got {mode:g}")
+    roll = mode == Mode.ROLL_HOLD
     g = params.rollhold if roll else params.igc
     y = u[:7].copy()
     dy = y - g.y_trim
