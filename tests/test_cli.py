@@ -52,3 +52,20 @@ def test_mission_commands_do_not_import_the_synthesis_stack():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out[0] == "False", "building the CLI or importing the runner imported cvxpy"
+
+
+def test_closed_loop_robustness_table(capsys):
+    """Controller issue: the same gain's closed loop over airspeed 7-9 m/s x turn rate
+    0-0.8 rad/s is stable (discrete spectral radius < 1), also with one sample of delay."""
+    assert main(["modes", "--closed-loop", "--robustness", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["robustness"]
+    assert {(r["airspeed"], r["turn_rate"]) for r in rows} == {
+        (v, t) for v in (7.0, 8.0, 9.0) for t in (0.0, 0.4, 0.8)}
+    for r in rows:
+        assert r["spectral_radius"] < 1.0 and r["spectral_radius_delayed"] < 1.0, r
+
+
+def test_robustness_needs_closed_loop():
+    p = subprocess.run([sys.executable, "-m", "master.cli", "modes", "--robustness"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "--robustness needs --closed-loop" in p.stderr

@@ -113,6 +113,13 @@ def run_modes(args) -> int:
         rep = igc_open_loop_modes(params, args.airspeed, args.turn_rate, args.climb_rate)
         title = "Open-loop modes of the 15-state IGC model"
         paper = PAPER_OPEN_LOOP_IGC
+    robust = None
+    if getattr(args, "robustness", False):
+        if not args.closed_loop:
+            from fmikit.errors import InputError
+            raise InputError("--robustness needs --closed-loop")
+        robust = robustness_rows(args.gain_file, params)
+        rep["robustness"] = robust
     if args.json:
         print(json.dumps(rep))
         return 0
@@ -123,4 +130,37 @@ def run_modes(args) -> int:
         print(f"{k:16s} {_fmt(rep[k]):>24s} {_fmt(paper.get(k)):>24s}")
     if "spectral_radius" in rep:
         print(f"discrete spectral radius {rep['spectral_radius']:.5f}")
+    if robust is not None:
+        print("\nRobustness: the same gain on plant trims (discrete spectral radius; "
+              "< 1 is stable)")
+        print(f"{'airspeed [m/s]':>15s} {'turn [rad/s]':>13s} {'no delay':>9s} "
+              f"{'+1 sample':>10s} {'zeta sp':>8s} {'zeta dr':>8s}")
+        for r in robust:
+            if "error" in r:
+                print(f"{r['airspeed']:15.1f} {r['turn_rate']:13.2f}  trim failed: {r['error']}")
+                continue
+            print(f"{r['airspeed']:15.1f} {r['turn_rate']:13.2f} {r['spectral_radius']:9.5f} "
+                  f"{r['spectral_radius_delayed']:10.5f} {r['zeta_sp']:8.3f} {r['zeta_dr']:8.3f}")
     return 0
+
+
+def robustness_rows(gain_file=None, params=None, airspeeds=(7.0, 8.0, 9.0),
+                    turn_rates=(0.0, 0.4, 0.8)) -> list[dict]:
+    """The gain's closed loop over a trim grid, without and with one sample of delay."""
+    from controller.designer import robustness_table
+    from controller.plantmodel import trim_and_model
+    from controller.synthesis import delay_augment
+
+    g = load_gain_file(gain_file)
+    rows = robustness_table(g.F, params, airspeeds, turn_rates,
+                            nav_constant=g.doc.get("nav_constant", 3.0))
+    for r in rows:
+        if "error" in r:
+            continue
+        m, _ = trim_and_model(params, r["airspeed"], r["turn_rate"], 0.0,
+                              g.doc.get("nav_constant", 3.0))
+        Ad, Bd = discretize(m.A, m.B, SAMPLE_PERIOD)
+        Aa, Ba, Ca = delay_augment(Ad, Bd, m.C, 1)
+        r["spectral_radius_delayed"] = float(np.max(np.abs(np.linalg.eigvals(
+            Aa + Ba @ g.F @ Ca))))
+    return rows
