@@ -99,3 +99,17 @@ def test_results_are_written_atomically_over_an_old_folder(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["res"]
     header = (out / "timeseries.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],plant.north [m],plant.east [m]")
+
+
+def test_results_folder_has_the_usual_permissions(tmp_path):
+    """The temp-then-rename write must not leave mkdtemp's 0700 on the result folder."""
+    import os
+    import stat
+    old = os.umask(0o022)
+    try:
+        r = _result()
+        out = write_results(tmp_path / "res", r, summarize(r, "toy", WAYPOINTS), plots=False)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755
+    assert stat.S_IMODE((out / "summary.json").stat().st_mode) == 0o644

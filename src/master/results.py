@@ -182,12 +182,19 @@ def write_csv(path: Path, result: RunResult) -> None:
         np.savetxt(f, data, delimiter=",", fmt="%.12g")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_results(out_dir: Path, result: RunResult, summary: dict[str, Any],
                   plots: bool = True, waypoints=(), r_t: float | None = None) -> Path:
     """Write the folder atomically: temp sibling folder, then rename over `out_dir`."""
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; results are for sharing
     try:
         write_csv(tmp / "timeseries.csv", result)
         if plots and len(result.time):

@@ -219,6 +219,9 @@ def export_ssp(scenario_path: Path | str, out: Path | str | None = None) -> Path
                 except OSError as exc:
                     raise SspExportError(f"FMU {comp.fmu} ({comp.role}): cannot read: "
                                          f"{exc}") from None
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it 0600; an .ssp is for sharing
         shutil.move(tmp, out)
     finally:
         if os.path.exists(tmp):
