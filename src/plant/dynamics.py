@@ -35,8 +35,9 @@ import numpy as np
 from plant.params import PlantParams
 from plant.state import N_STATES, I, S
 
-__all__ = ["derivatives", "airframe_derivatives", "air_data", "forces_moments", "outputs",
-           "saturate_inputs", "Inertia", "side_force_coefficient"]
+__all__ = ["derivatives", "derivatives_list", "airframe_derivatives", "air_data",
+           "forces_moments", "outputs", "saturate_inputs", "Inertia", "side_force_coefficient",
+           "compiled"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -60,25 +61,6 @@ class Inertia:
         self.g8 = ixx / gam
 
 
-def _inertia(p: PlantParams) -> Inertia:
-    """The Gamma terms of `p`, computed once and kept on the (frozen) parameter object."""
-    try:
-        return p.__dict__["_inertia"]
-    except KeyError:
-        inertia = Inertia(p)
-        object.__setattr__(p, "_inertia", inertia)  # a cache, not a parameter
-        return inertia
-
-
-def _stall_blend(alpha: float, p: PlantParams) -> float:
-    """Sigmoid sigma(alpha): 0 in the linear range, 1 past stall (Beard & McLain eq. 4.10)."""
-    m, a0 = p.stall_sharpness, p.alpha_stall
-    a1, a2 = -m * (alpha - a0), m * (alpha + a0)
-    e1 = math.exp(a1 if a1 < 50.0 else 50.0)
-    e2 = math.exp(a2 if a2 < 50.0 else 50.0)
-    return (1.0 + e1 + e2) / ((1.0 + e1) * (1.0 + e2))
-
-
 def air_data(u: float, v: float, w: float, phi: float, theta: float, psi: float,
              wn: float, we: float, wd: float) -> tuple[float, float, float, float, float, float]:
     """Air-relative body velocity and (Va [m/s], alpha [rad], beta [rad]).
@@ -99,90 +81,171 @@ def air_data(u: float, v: float, w: float, phi: float, theta: float, psi: float,
     return u, v, w, va, math.atan2(w, u), math.asin(sb if -1.0 < sb < 1.0 else (sb > 0) - (sb < 0))
 
 
-def propeller(thrust: float, v_axial: float, p: PlantParams) -> tuple[float, float]:
-    """Propeller speed and torque for a given thrust.
+class Compiled:
+    """The model for one parameter set, constants folded into two closures (the hot path).
 
-    C_T(J) = ct0 + ct1 J, J = V/(n D): T = rho D^4 (ct0 n^2 + ct1 (V/D) n) is solved for n
-    [rev/s]; Q = rho n^2 D^5 C_P(J) / (2 pi) [N m]. Returns (Omega [rad/s], Q [N m]).
+    `fm(va, alpha, beta, p, q, r, elevator, rudder, thrust)` -> (Fx, Fy, Fz, L, M, N, Omega):
+    aerodynamic + propulsive forces [N] and moments about the CG [N m] in body axes, without
+    gravity and the gyroscopic term; Omega the rotor speed [rad/s].
+    `rhs(*x16, de_cmd, dr_cmd, thrust, wn, we, wd)` -> the 16 state derivatives (commands
+    already saturated, wind relative to NED expressed in NED [m/s]).
     """
-    d = p.prop_diameter
-    if v_axial < 0.0:
-        v_axial = 0.0
-    if thrust < 0.0:
-        thrust = 0.0
-    a = p.rho_air * d**4 * p.prop_ct0
-    b = p.rho_air * d**3 * p.prop_ct1 * v_axial
-    disc = b * b + 4.0 * a * thrust
-    n = (-b + math.sqrt(disc if disc > 0.0 else 0.0)) / (2.0 * a)
-    if n <= 1e-9:
-        return 0.0, 0.0
-    j = v_axial / (n * d)
-    cp = p.prop_cp0 + p.prop_cp1 * j + p.prop_cp2 * j * j
-    q = p.rho_air * n * n * d**5 * cp / _TWO_PI
-    return _TWO_PI * n, q
+
+    __slots__ = ("fm", "rhs", "inertia")
+
+    def __init__(self, p: PlantParams):
+        k = self.inertia = Inertia(p)
+        cos, sin, sqrt, exp, atan2, asin = (math.cos, math.sin, math.sqrt, math.exp,
+                                            math.atan2, math.asin)
+        # propeller: T = rho D^4 (ct0 n^2 + ct1 (V/D) n) -> n [rev/s]; Q = rho n^2 D^5 C_P/2pi
+        d = p.prop_diameter
+        a_prop = p.rho_air * d**4 * p.prop_ct0
+        b_prop = p.rho_air * d**3 * p.prop_ct1
+        two_a, four_a = 2.0 * a_prop, 4.0 * a_prop
+        rho, d5 = p.rho_air, d**5
+        cp0, cp1, cp2 = p.prop_cp0, p.prop_cp1, p.prop_cp2
+        # slipstream: Vs^2/V^2 = 1 + 2 T/(rho A_p V^2); swirl = sense k Q/(rho A_p Vs^2 D/2)
+        disc = 0.25 * math.pi * d**2
+        swirl_c = p.prop_sense * p.swirl_gain
+        wt, wf, ww = p.wash_tail, p.wash_fin, p.wash_wing
+        area = p.area
+        b, c = p.span, p.chord
+        zv, lv = p.fin_height, p.fin_arm
+        ms, a0 = p.stall_sharpness, p.alpha_stall
+        ct_y, st_y = math.cos(p.thrust_yaw), math.sin(p.thrust_yaw)
+        sense, tz, px = p.prop_sense, p.thrust_z, p.prop_x
+        (CL0, CLa, CLq, CLde, CD0, CDk, CDb, Cm0, Cma, Cm0t, Cmat, Cmq, Cmde, CYb, CYbf, CYdr,
+         Clb, Clp, Clr, Cnb, Cnp, Cnr) = (
+            p.CL0, p.CL_alpha, p.CL_q, p.CL_de, p.CD0, p.CD_k, p.CD_beta, p.Cm0, p.Cm_alpha,
+            p.Cm0_tail, p.Cm_alpha_tail, p.Cm_q, p.Cm_de, p.CY_beta, p.CY_beta_fin, p.CY_dr,
+            p.Cl_beta, p.Cl_p, p.Cl_r, p.Cn_beta, p.Cn_p, p.Cn_r)
+
+        def fm(va, alpha, beta, pr, q, r, de, dr, thrust):
+            # (expressions keep one operation order, so results do not move with refactoring)
+            qs = 0.5 * rho * va * va * area
+            inv2v = 0.5 / va if va > 1e-6 else 0.0
+            ph, qh, rh = pr * b * inv2v, q * c * inv2v, r * b * inv2v
+            ca, sa = cos(alpha), sin(alpha)
+            cb, sbeta = cos(beta), sin(beta)
+            # propeller speed and torque
+            vax = va * ca * cb
+            if vax < 0.0:
+                vax = 0.0
+            th = thrust if thrust > 0.0 else 0.0
+            bb = b_prop * vax
+            dsc = bb * bb + four_a * th
+            n = (-bb + sqrt(dsc if dsc > 0.0 else 0.0)) / two_a
+            if n <= 1e-9:
+                n = q_prop = 0.0
+            else:
+                j = vax / (n * d)
+                q_prop = rho * n * n * d5 * (cp0 + cp1 * j + cp2 * j * j) / _TWO_PI
+            # prop wash on tail, fin, wing; swirl at the fin
+            if va > 1e-6:
+                ratio = 1.0 + 2.0 * th / (rho * disc * va * va)
+                swirl = swirl_c * q_prop / (rho * disc * ratio * va * va * 0.5 * d)
+            else:
+                ratio, swirl = 1.0, 0.0
+            rm1 = ratio - 1.0
+            eta_t, eta_f, eta_w = 1.0 + wt * rm1, 1.0 + wf * rm1, 1.0 + ww * rm1
+            # longitudinal, with the stall blend sigma (Beard & McLain eq. 4.10)
+            cl_w = (CL0 + CLa * alpha) * eta_w + CLq * qh + CLde * eta_t * de
+            a1, a2 = -ms * (alpha - a0), ms * (alpha + a0)
+            e1 = exp(a1 if a1 < 50.0 else 50.0)
+            e2 = exp(a2 if a2 < 50.0 else 50.0)
+            sig = (1.0 + e1 + e2) / ((1.0 + e1) * (1.0 + e2))
+            cl = (1.0 - sig) * cl_w + sig * 2.0 * (1.0 if alpha >= 0.0 else -1.0) * sa * sa * ca
+            cd = ((1.0 - sig) * (CD0 + CDk * cl_w * cl_w + CDb * beta * beta)
+                  + sig * (CD0 + 2.0 * sa * sa))
+            cm = Cm0 + Cma * alpha + eta_t * (Cm0t + Cmat * alpha + Cmq * qh + Cmde * de)
+            # lateral: wing-body + the fin in the slipstream
+            beta_f = beta + (pr * zv - r * lv) * 2.0 * inv2v - swirl
+            cy_fin = eta_f * (CYbf * beta_f + CYdr * dr)
+            cy = CYb * beta + cy_fin
+            cl_roll = Clb * beta + Clp * ph + Clr * rh + cy_fin * zv / b
+            cn = Cnb * beta + Cnp * ph + Cnr * rh - cy_fin * lv / b
+            return (qs * (-cd * ca * cb + cl * sa) + thrust * ct_y,
+                    qs * (-cd * sbeta + cy) + thrust * st_y,
+                    qs * (-cd * sa * cb - cl * ca),
+                    qs * b * cl_roll - sense * q_prop,
+                    qs * c * cm + tz * thrust * ct_y,
+                    qs * b * cn + px * thrust * st_y,
+                    _TWO_PI * n)
+
+        g, inv_m = p.g, 1.0 / p.mass
+        h_rot_c = p.prop_sense * p.prop_inertia
+        g1, g2, g3, g4, g5, g6, g7, g8 = k.g1, k.g2, k.g3, k.g4, k.g5, k.g6, k.g7, k.g8
+        iyy = k.iyy
+        wn2, tzw = p.servo_wn2, p.servo_2zwn
+
+        def rhs(u, w, q, theta, h, v, pr, r, phi, psi, north, east, de, de_dot, dr, dr_dot,
+                de_cmd, dr_cmd, thrust, wn, we, wd):
+            cf, sf = cos(phi), sin(phi)
+            ct, st = cos(theta), sin(theta)
+            cp, sp = cos(psi), sin(psi)
+            ur, vr, wr = u, v, w
+            if wn != 0.0 or we != 0.0 or wd != 0.0:
+                ur -= ct * cp * wn + ct * sp * we - st * wd
+                vr -= (sf * st * cp - cf * sp) * wn + (sf * st * sp + cf * cp) * we + sf * ct * wd
+                wr -= (cf * st * cp + sf * sp) * wn + (cf * st * sp - sf * cp) * we + cf * ct * wd
+            va = sqrt(ur * ur + vr * vr + wr * wr)
+            if va < 1e-6:
+                alpha = beta = 0.0
+            else:
+                alpha = atan2(wr, ur)
+                sb = vr / va
+                beta = asin(sb if -1.0 < sb < 1.0 else (sb > 0) - (sb < 0))
+            fx, fy, fz, l_m, m_m, n_m, omega = fm(va, alpha, beta, pr, q, r, de, dr, thrust)
+            h_rot = h_rot_c * omega  # rotor momentum along body x: gyroscopic (0, -r h, q h)
+            m_m -= r * h_rot
+            n_m += q * h_rot
+            qs_rc = q * sf + r * cf
+            return (r * v - q * w + fx * inv_m - g * st,
+                    q * u - pr * v + fz * inv_m + g * ct * cf,
+                    g5 * pr * r - g6 * (pr * pr - r * r) + m_m / iyy,
+                    q * cf - r * sf,
+                    st * u - sf * ct * v - cf * ct * w,
+                    pr * w - r * u + fy * inv_m + g * ct * sf,
+                    g1 * pr * q - g2 * q * r + g3 * l_m + g4 * n_m,
+                    g7 * pr * q - g1 * q * r + g4 * l_m + g8 * n_m,
+                    pr + qs_rc * st / ct,
+                    qs_rc / ct,
+                    ct * cp * u + (sf * st * cp - cf * sp) * v + (cf * st * cp + sf * sp) * w,
+                    ct * sp * u + (sf * st * sp + cf * cp) * v + (cf * st * sp - sf * cp) * w,
+                    de_dot, wn2 * (de_cmd - de) - tzw * de_dot,
+                    dr_dot, wn2 * (dr_cmd - dr) - tzw * dr_dot)
+
+        self.fm, self.rhs = fm, rhs
 
 
-def side_force_coefficient(beta: float, p_rate: float, r_rate: float, rudder: float,
-                           va: float, thrust: float, p: PlantParams) -> float:
-    """Total side-force coefficient C_y (paper eq. for Y_a = Qbar S C_y), fin included."""
-    return forces_moments(va, 0.0, beta, p_rate, 0.0, r_rate, 0.0, rudder, thrust, p)[1] / (
-        0.5 * p.rho_air * va * va * p.area)
+def compiled(p: PlantParams) -> Compiled:
+    """The compiled model of `p`, built once and kept on the (frozen) parameter object."""
+    try:
+        return p.__dict__["_compiled"]
+    except KeyError:
+        c = Compiled(p)
+        object.__setattr__(p, "_compiled", c)  # a cache, not a parameter
+        return c
 
 
 def forces_moments(va: float, alpha: float, beta: float, p_rate: float, q_rate: float,
                    r_rate: float, elevator: float, rudder: float, thrust: float,
-                   p: PlantParams) -> tuple[float, float, float, float, float, float]:
+                   p: PlantParams) -> tuple[float, float, float, float, float, float, float]:
     """Aerodynamic + propulsive forces [N] and moments about the CG [N m], body axes.
 
     Returns (Fx, Fy, Fz, L, M, N, Omega) without gravity and without the gyroscopic term
     (that one needs the body rates and is added in the equations of motion); Omega is the
     rotor speed [rad/s].
     """
-    b, c = p.span, p.chord
-    qbar_s = 0.5 * p.rho_air * va * va * p.area
-    inv2v = 0.5 / va if va > 1e-6 else 0.0
-    ph, qh, rh = p_rate * b * inv2v, q_rate * c * inv2v, r_rate * b * inv2v
+    return compiled(p).fm(va, alpha, beta, p_rate, q_rate, r_rate, elevator, rudder, thrust)
 
-    # propeller and slipstream (momentum theory)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    cb, sb = math.cos(beta), math.sin(beta)
-    omega, q_prop = propeller(thrust, va * ca * cb, p)
-    disc = 0.25 * math.pi * p.prop_diameter**2
-    if va > 1e-6:
-        ratio = 1.0 + 2.0 * (thrust if thrust > 0.0 else 0.0) / (p.rho_air * disc * va * va)
-    else:
-        ratio = 1.0
-    eta_t = 1.0 + p.wash_tail * (ratio - 1.0)
-    eta_f = 1.0 + p.wash_fin * (ratio - 1.0)
-    eta_w = 1.0 + p.wash_wing * (ratio - 1.0)
-    swirl = (p.prop_sense * p.swirl_gain * q_prop
-             / (p.rho_air * disc * ratio * va * va * 0.5 * p.prop_diameter)) if va > 1e-6 else 0.0
 
-    # longitudinal
-    cl_w = (p.CL0 + p.CL_alpha * alpha) * eta_w + p.CL_q * qh + p.CL_de * eta_t * elevator
-    sig = _stall_blend(alpha, p)
-    sgn = 1.0 if alpha >= 0.0 else -1.0
-    cl = (1.0 - sig) * cl_w + sig * 2.0 * sgn * sa * sa * ca
-    cd_lin = p.CD0 + p.CD_k * cl_w * cl_w + p.CD_beta * beta * beta
-    cd = (1.0 - sig) * cd_lin + sig * (p.CD0 + 2.0 * sa * sa)
-    cm = (p.Cm0 + p.Cm_alpha * alpha
-          + eta_t * (p.Cm0_tail + p.Cm_alpha_tail * alpha + p.Cm_q * qh + p.Cm_de * elevator))
-
-    # lateral: wing-body + fin in the slipstream
-    beta_f = beta + (p_rate * p.fin_height - r_rate * p.fin_arm) * 2.0 * inv2v - swirl
-    cy_fin = eta_f * (p.CY_beta_fin * beta_f + p.CY_dr * rudder)
-    cy = p.CY_beta * beta + cy_fin
-    cl_roll = p.Cl_beta * beta + p.Cl_p * ph + p.Cl_r * rh + cy_fin * p.fin_height / b
-    cn = p.Cn_beta * beta + p.Cn_p * ph + p.Cn_r * rh - cy_fin * p.fin_arm / b
-
-    ct_y, st_y = math.cos(p.thrust_yaw), math.sin(p.thrust_yaw)
-    fx = qbar_s * (-cd * ca * cb + cl * sa) + thrust * ct_y
-    fy = qbar_s * (-cd * sb + cy) + thrust * st_y
-    fz = qbar_s * (-cd * sa * cb - cl * ca)
-    l_mom = qbar_s * b * cl_roll - p.prop_sense * q_prop
-    m_mom = qbar_s * c * cm + p.thrust_z * thrust * ct_y
-    n_mom = qbar_s * b * cn + p.prop_x * thrust * st_y
-    return fx, fy, fz, l_mom, m_mom, n_mom, omega
+def side_force_coefficient(beta: float, p_rate: float, r_rate: float, rudder: float,
+                           va: float, thrust: float, p: PlantParams) -> float:
+    """Total side-force coefficient C_y (paper eq. for Y_a = Qbar S C_y), fin included; the
+    side component of a yawed thrust line counts in (it enters beta-dot the same way)."""
+    fy = forces_moments(va, 0.0, beta, p_rate, 0.0, r_rate, 0.0, rudder, thrust, p)[1]
+    return fy / (0.5 * p.rho_air * va * va * p.area)
 
 
 def airframe_derivatives(x, elevator: float, rudder: float, thrust: float,
@@ -192,34 +255,9 @@ def airframe_derivatives(x, elevator: float, rudder: float, thrust: float,
     Returns the derivatives of [u, w, q, theta, h, v, p, r, phi, psi, north, east] (the
     first 12 slots of S), so the linearisation can use servo outputs as inputs (paper eq. 1).
     """
-    # slots 0..9 are S.U, W, Q, THETA, H, V, P, R, PHI, PSI (plain unpacking: hot path)
-    u, w, q, theta, _h, v, pr, r, phi, psi = x[0:10]
-    _, _, _, va, alpha, beta = air_data(u, v, w, phi, theta, psi, wind[0], wind[1], wind[2])
-    fx, fy, fz, l_mom, m_mom, n_mom, omega = forces_moments(va, alpha, beta, pr, q, r,
-                                                            elevator, rudder, thrust, p)
-    h_rotor = p.prop_sense * p.prop_inertia * omega
-    m_mom -= r * h_rotor
-    n_mom += q * h_rotor
-
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    g, inv_m = p.g, 1.0 / p.mass
-    du = r * v - q * w + fx * inv_m - g * st
-    dv = pr * w - r * u + fy * inv_m + g * ct * sf
-    dw = q * u - pr * v + fz * inv_m + g * ct * cf
-    k = _inertia(p)
-    dp = k.g1 * pr * q - k.g2 * q * r + k.g3 * l_mom + k.g4 * n_mom
-    dq = k.g5 * pr * r - k.g6 * (pr * pr - r * r) + m_mom / k.iyy
-    dr = k.g7 * pr * q - k.g1 * q * r + k.g4 * l_mom + k.g8 * n_mom
-    qs_rc = q * sf + r * cf
-    dphi = pr + qs_rc * st / ct
-    dtheta = q * cf - r * sf
-    dpsi = qs_rc / ct
-    dn = ct * cp * u + (sf * st * cp - cf * sp) * v + (cf * st * cp + sf * sp) * w
-    de = ct * sp * u + (sf * st * sp + cf * cp) * v + (cf * st * sp - sf * cp) * w
-    dh = st * u - sf * ct * v - cf * ct * w
-    return [du, dw, dq, dtheta, dh, dv, dp, dr, dphi, dpsi, dn, de]
+    d = compiled(p).rhs(*x[0:12], elevator, 0.0, rudder, 0.0, 0.0, 0.0, thrust,
+                        wind[0], wind[1], wind[2])
+    return list(d[0:12])
 
 
 def saturate_inputs(u, p: PlantParams) -> tuple[float, float, float]:
@@ -246,13 +284,9 @@ def derivatives(t: float, x, u, params: PlantParams) -> np.ndarray:
 
 
 def derivatives_list(t: float, x, u, p: PlantParams) -> list[float]:
-    """As `derivatives`, returning a Python list (the integrator's fast path)."""
+    """As `derivatives`, returning a Python list."""
     de_cmd, dr_cmd, thrust = saturate_inputs(u, p)
-    de, de_dot, dr, dr_dot = x[12:16]  # S.DE, S.DE_DOT, S.DR, S.DR_DOT
-    out = airframe_derivatives(x, de, dr, thrust, u[3:6], p)  # I.WIND_N..I.WIND_D
-    wn2, tzw = p.servo_wn2, p.servo_2zwn
-    out += (de_dot, wn2 * (de_cmd - de) - tzw * de_dot, dr_dot, wn2 * (dr_cmd - dr) - tzw * dr_dot)
-    return out
+    return list(compiled(p).rhs(*x, de_cmd, dr_cmd, thrust, u[3], u[4], u[5]))
 
 
 def outputs(x, u, params: PlantParams) -> dict[str, float]:
