@@ -120,6 +120,12 @@ class Compiled:
             p.Cm0_tail, p.Cm_alpha_tail, p.Cm_q, p.Cm_de, p.CY_beta, p.CY_beta_fin, p.CY_dr,
             p.Cl_beta, p.Cl_p, p.Cl_r, p.Cn_beta, p.Cn_p, p.Cn_r)
 
+        def rotor(th, vax):
+            """Propeller speed n [rev/s] for thrust th >= 0 [N] at axial speed vax >= 0."""
+            bb = b_prop * vax
+            dsc = bb * bb + four_a * th
+            return (-bb + sqrt(dsc if dsc > 0.0 else 0.0)) / two_a
+
         def fm(va, alpha, beta, pr, q, r, de, dr, thrust):
             # (expressions keep one operation order, so results do not move with refactoring)
             qs = 0.5 * rho * va * va * area
@@ -132,9 +138,7 @@ class Compiled:
             if vax < 0.0:
                 vax = 0.0
             th = thrust if thrust > 0.0 else 0.0
-            bb = b_prop * vax
-            dsc = bb * bb + four_a * th
-            n = (-bb + sqrt(dsc if dsc > 0.0 else 0.0)) / two_a
+            n = rotor(th, vax)
             if n <= 1e-9:
                 n = q_prop = 0.0
             else:
@@ -195,8 +199,14 @@ class Compiled:
                 alpha = atan2(wr, ur)
                 sb = vr / va
                 beta = asin(sb if -1.0 < sb < 1.0 else (sb > 0) - (sb < 0))
-            fx, fy, fz, l_m, m_m, n_m, omega = fm(va, alpha, beta, pr, q, r, de, dr, thrust)
-            h_rot = h_rot_c * omega  # rotor momentum along body x: gyroscopic (0, -r h, q h)
+            fx, fy, fz, l_m, m_m, n_m, _ = fm(va, alpha, beta, pr, q, r, de, dr, thrust)
+            # rotor momentum along body x, gyroscopic moment (0, -r h, q h). Its speed is
+            # solved at the axial air speed u_r (= Va cos(alpha) cos(beta) up to round-off,
+            # which fm uses for the torque): the calibration sits in a flat valley that
+            # round-off moves, and this keeps `python -m plant.calibrate` reproducing
+            # data/mav150.toml exactly (see README, Calibration).
+            n = rotor(thrust if thrust > 0.0 else 0.0, ur if ur > 0.0 else 0.0)
+            h_rot = h_rot_c * (_TWO_PI * n) if n > 1e-9 else 0.0
             m_m -= r * h_rot
             n_m += q * h_rot
             qs_rc = q * sf + r * cf
