@@ -42,6 +42,10 @@ _INPUTS = (
 )
 
 
+#: FMU input variable names in LawInput slot order (LawInput.Q -> "q", ...)
+_INPUT_NAMES = tuple(s.name.lower() for s in sorted(LawInput))
+
+
 class IgcControllerSlave(MavFmuBase):
     """IGC controller (Harikumar et al., SOF H-infinity F_d) with the project's FMU contract."""
 
@@ -79,10 +83,7 @@ class IgcControllerSlave(MavFmuBase):
 
     # ---------------------------------------------------------------- copy in / out
     def _inputs(self) -> np.ndarray:
-        u = np.zeros(len(LawInput))
-        for s in LawInput:
-            u[s] = float(getattr(self, s.name.lower()))
-        return u
+        return np.array([getattr(self, name) for name in _INPUT_NAMES], dtype=float)
 
     def _publish(self) -> None:
         self.elevator_cmd, self.rudder_cmd, self.thrust_cmd = (float(v) for v in self._x)
