@@ -69,3 +69,19 @@ def test_robustness_needs_closed_loop():
     p = subprocess.run([sys.executable, "-m", "master.cli", "modes", "--robustness"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--robustness needs --closed-loop" in p.stderr
+
+
+@pytest.mark.parametrize("argv", [
+    ["export-ssp", "scenarios/straight.toml", "--out", "README.md/x.ssp"],
+    ["build", "--out", "README.md/x"],
+    ["design", "--quick", "--out", "README.md/g.json"],
+    ["design", "--seed", "-1"],
+    ["design", "--airspeed", "-3", "--out", "/tmp/never-written/g.json"],
+])
+def test_bad_output_or_design_input_is_one_line_exit_2(argv):
+    """Checked before any work: no traceback, nothing written (the design would take minutes)."""
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    p = subprocess.run([sys.executable, "-m", "master.cli", *argv], capture_output=True,
+                       text=True, cwd=root, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr

@@ -87,18 +87,39 @@ def test_all_done_is_complete_and_failures_keep_their_reason():
     assert s["status"] == "failed" and s["reason"] == "stall at t=3 s"
 
 
-def test_results_are_written_atomically_over_an_old_folder(tmp_path):
+def test_results_are_written_atomically_over_an_old_result(tmp_path):
     out = tmp_path / "res"
     out.mkdir()
-    (out / "stale.txt").write_text("old")
+    (out / "summary.json").write_text("{}")  # an earlier result
+    (out / "xy.png").write_text("old plot")
     r = _result()
     write_results(out, r, summarize(r, "toy", WAYPOINTS), plots=True, waypoints=WAYPOINTS,
                   r_t=10.0)
     names = sorted(p.name for p in out.iterdir())
     assert names == ["altitude.png", "inputs.png", "summary.json", "timeseries.csv", "xy.png"]
+    assert (out / "xy.png").read_bytes()[:4] == b"\x89PNG"  # replaced, not kept
     assert [p.name for p in tmp_path.iterdir()] == ["res"]
     header = (out / "timeseries.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],plant.north [m],plant.east [m]")
+
+
+def test_a_folder_with_other_files_is_never_replaced(tmp_path):
+    """--out pointing at a user's folder must not delete its files (one-line error instead)."""
+    from master.errors import OutputPathError
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("precious")
+    r = _result()
+    with pytest.raises(OutputPathError, match="thesis.tex"):
+        write_results(out, r, summarize(r, "toy", WAYPOINTS), plots=False)
+    assert (out / "thesis.tex").read_text() == "precious"
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    with pytest.raises(OutputPathError, match="is a file"):
+        write_results(f, r, summarize(r, "toy", WAYPOINTS), plots=False)
+    assert f.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["a_file",
+                                                                                   "mine"]
 
 
 def test_results_folder_has_the_usual_permissions(tmp_path):

@@ -82,3 +82,33 @@ def test_controller_swapped_for_a_second_build_with_other_gains(fmus, built_fmus
     diff = np.max(np.abs(ts_a["controller.rudder_cmd"][:n] - ts_b["controller.rudder_cmd"][:n]))
     assert diff > 1e-4, f"gain scale {scale}: the second build's commands equal the first's"
     assert code_b == 0 and sum_b["status"] == "complete", json.dumps(sum_b["waypoints"])
+
+
+def test_parameter_rejected_at_initialization_is_bad_input(fmus, tmp_path):
+    """A scenario value an FMU refuses at initialization (here an unknown reach_check) is bad
+    input: exit 2, one line naming the component and the value, no result folder. Run in a
+    subprocess: after an fmi2Fatal, pythonfmu 0.7.0 crashes at interpreter exit, which the
+    `mav-igc` executable sidesteps (master.cli.console_main) but pytest's process would not."""
+    import subprocess
+    import sys
+
+    scen = _scenario_with(tmp_path, "straight", fmus)
+    scen.write_text(scen.read_text().replace('reach_check = "any"', 'reach_check = "all"'))
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "master.cli", "run", str(scen), "--out",
+                        str(out), "--quiet"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    errors = [ln for ln in p.stderr.splitlines() if "error" in ln.lower()]
+    assert errors == [errors[-1]] and "supervisor" in errors[-1] and "'all'" in errors[-1], \
+        p.stderr
+    assert "Traceback" not in p.stderr
+    assert not out.exists()
+
+
+def test_run_refuses_an_out_folder_with_other_files(fmus, tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    assert main(["run", str(_scenario_with(tmp_path, "straight", fmus)), "--out", str(mine),
+                 "--quiet"]) == 2
+    assert (mine / "notes.txt").read_text() == "keep me"

@@ -23,7 +23,8 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
                    help="small GA, two refinement steps (< 30 s; for tests)")
     p.add_argument("--seed", type=int, default=1, help="GA seed (default 1; deterministic)")
     p.add_argument("--out", default=None, metavar="FILE",
-                   help="IGC gain file (default: the packaged controller/data/igc_gain.json)")
+                   help="IGC gain file (default: results/design/igc_gain.json; the packaged "
+                        "gains are src/controller/data/igc_gain.json, overwrite them on purpose)")
     p.add_argument("--rollhold-out", default=None, metavar="FILE",
                    help="roll-hold gain file (default: next to --out, rollhold_gain.json)")
     p.add_argument("--no-rollhold", action="store_true", help="design the IGC gain only")
@@ -42,9 +43,14 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
                    help="plant data file (default: the packaged mav150.toml)")
 
 
+#: default output: a results folder, never the packaged gains (regenerate those on purpose
+#: with --out src/controller/data/igc_gain.json, then re-run the missions and make test)
+_DEFAULT_OUT = Path("results") / "design" / "igc_gain.json"
+
+
 def run_design(args) -> int:
     from controller import designer  # heavy: scipy.optimize, cvxpy (lazily in synthesis)
-    from controller.gains import default_gain_path, save_gain_file
+    from controller.gains import save_gain_file
 
     if args.nav_constant < 2:
         raise InputError(f"--nav-constant must be >= 2 (PPN), got {args.nav_constant}")
@@ -53,13 +59,22 @@ def run_design(args) -> int:
         from plant.params import load_params
 
         params = load_params(args.params)
-    out = Path(args.out) if args.out else default_gain_path("igc")
-    rh_out = (Path(args.rollhold_out) if args.rollhold_out
-              else out.with_name("rollhold_gain.json") if args.out else default_gain_path("rh"))
+    from master.paths import check_file_out
+
+    if args.seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {args.seed}")
+    out = check_file_out(Path(args.out) if args.out else _DEFAULT_OUT)
+    rh_out = check_file_out(Path(args.rollhold_out) if args.rollhold_out
+                            else out.with_name("rollhold_gain.json"), "--rollhold-out")
     point = (args.airspeed, args.turn_rate, args.climb_rate)
-    doc, res, _model, _op = designer.design_igc(params, point, seed=args.seed, quick=args.quick,
-                                                nav_constant=args.nav_constant,
-                                                guidance_sign=args.guidance_sign)
+    from plant.trim import TrimError
+
+    try:
+        doc, res, _model, _op = designer.design_igc(params, point, seed=args.seed, quick=args.quick,
+                                                    nav_constant=args.nav_constant,
+                                                    guidance_sign=args.guidance_sign)
+    except TrimError as exc:
+        raise InputError(f"design point {point}: {exc}") from None
     save_gain_file(out, doc)
     m = doc["modes"]
     print(f"IGC gain -> {out}  (design {point}, operating point {designer.LEVEL_TRIM})")

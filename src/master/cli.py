@@ -17,7 +17,7 @@ import sys
 
 from fmikit.errors import InputError
 
-__all__ = ["main"]
+__all__ = ["main", "console_main"]
 
 # sub-command -> (module, function that adds arguments, function that runs)
 _COMMANDS: dict[str, tuple[str, str]] = {
@@ -64,16 +64,36 @@ def main(argv: list[str] | None = None) -> int:
     mod = importlib.import_module(args._module)
     run = getattr(mod, "run_" + args._name.replace("-", "_"))
     try:
-        return int(run(args) or 0)
+        code = int(run(args) or 0)
     except InputError as exc:
         print(f"mav-igc {args._name}: error: {exc}", file=sys.stderr)
-        return 2
+        code = 2
     except BrokenPipeError:  # e.g. `mav-igc modes --json | head`
-        return 0
+        code = 0
     except KeyboardInterrupt:
         print(f"mav-igc {args._name}: interrupted", file=sys.stderr)
-        return 130
+        code = 130
+    return code
+
+
+def console_main() -> None:
+    """The `mav-igc` executable: `main`, then exit with its code.
+
+    After an FMU reported fmi2Fatal, pythonfmu 0.7.0's exit-time destructor reads freed
+    memory (a segfault, exit 139, instead of our exit code), so the process then ends with
+    os._exit after flushing. In-process callers (tests) use `main` and never reach this.
+    """
+    code = main()
+    engine = sys.modules.get("master.engine")
+    if engine is not None and engine.FATAL_SEEN:
+        import os
+
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

@@ -225,7 +225,7 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
     profile: time the plant, controller and supervisor calls (adds ~1 us per tick).
     """
     from master.results import summarize
-    from plant.dynamics import air_data, saturate_inputs
+    from plant.dynamics import air_data, at_limits, saturate_inputs
     from plant.integrate import rk4_step, substeps_for
     from plant.state import S
     from supervisor.algorithm import SupervisorInputs, initial_state, output, update
@@ -345,12 +345,12 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
                     failure = (f"plant state became non-finite at t = {t + h_macro:.4f} s; "
                                f"results up to t={t:g} s are partial")
                     break
-                de, dr, th = saturate_inputs(u, p)
-                if de != u[0]:
+                at_e, at_r, at_t = at_limits(u, p)
+                if at_e:
                     sat_e += h_macro
-                if dr != u[1]:
+                if at_r:
                     sat_r += h_macro
-                if th != u[2]:
+                if at_t:
                     sat_t += h_macro
                 prow = plant_row(x, u)
             if profile:

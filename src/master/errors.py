@@ -17,6 +17,8 @@ __all__ = [
     "InterfaceMismatchError",
     "FmuLoadError",
     "NotImplementedYet",
+    "OutputPathError",
+    "ParameterRejectedError",
 ]
 
 
@@ -50,3 +52,11 @@ class FmuLoadError(InputError):
 
 class NotImplementedYet(MavIgcError):
     """A sub-command exists in the CLI but is not implemented yet (exit 1)."""
+
+
+class OutputPathError(InputError):
+    """An output path cannot be used: it is a file, or a folder that is not a result."""
+
+
+class ParameterRejectedError(InputError):
+    """A component rejected its parameters at initialization (the FMU's message says why)."""

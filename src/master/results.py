@@ -43,7 +43,11 @@ import numpy as np
 from master.engine import RunResult
 
 __all__ = ["waypoint_statuses", "metrics", "mission_status", "summarize", "write_csv",
-           "write_results"]
+           "write_results", "check_out_dir", "RESULT_FILES"]
+
+#: what a result folder holds; only a folder of these (or an empty one) is ever replaced
+RESULT_FILES = frozenset({"summary.json", "timeseries.csv", "xy.png", "miss_rho.png",
+                          "states.png", "inputs.png", "altitude.png"})
 
 log = logging.getLogger(__name__)
 
@@ -188,10 +192,37 @@ def _umask() -> int:
     return mask
 
 
+def check_out_dir(out_dir: Path) -> None:
+    """Refuse an output path that is a file or a folder holding anything but a result.
+
+    A run replaces its output folder as a whole; that must never delete a user's files.
+    """
+    from master.errors import OutputPathError
+
+    out_dir = Path(out_dir)
+    for parent in out_dir.parents:
+        if parent.exists() and not parent.is_dir():
+            raise OutputPathError(f"--out {out_dir}: {parent} is a file, not a folder")
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise OutputPathError(f"--out {out_dir}: is a file; give a folder for the results")
+    foreign = sorted(p.name for p in out_dir.iterdir() if p.name not in RESULT_FILES)
+    if foreign:
+        raise OutputPathError(
+            f"--out {out_dir}: the folder holds {foreign[0]!r}"
+            + (f" and {len(foreign) - 1} more" if len(foreign) > 1 else "")
+            + ", which is not a mav-igc result; choose another --out or empty it")
+
+
 def write_results(out_dir: Path, result: RunResult, summary: dict[str, Any],
                   plots: bool = True, waypoints=(), r_t: float | None = None) -> Path:
-    """Write the folder atomically: temp sibling folder, then rename over `out_dir`."""
+    """Write the folder atomically: temp sibling folder, then rename over `out_dir`.
+
+    `out_dir` may only be missing, empty or an earlier result (`check_out_dir`).
+    """
     out_dir = Path(out_dir)
+    check_out_dir(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; results are for sharing

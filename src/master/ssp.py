@@ -181,6 +181,9 @@ def build_ssd(scenario, system, interfaces) -> ET.Element:
 
 
 def _check_out(out: Path) -> None:
+    from master.paths import check_file_out
+
+    check_file_out(out)
     if out.suffix.lower() != ".ssp":
         raise SspExportError(f"--out {out}: the file name must end in '.ssp'")
     if out.is_dir():

@@ -36,8 +36,8 @@ from plant.params import PlantParams
 from plant.state import N_STATES, I, S
 
 __all__ = ["derivatives", "derivatives_list", "airframe_derivatives", "air_data",
-           "forces_moments", "outputs", "saturate_inputs", "Inertia", "side_force_coefficient",
-           "compiled"]
+           "forces_moments", "outputs", "saturate_inputs", "at_limits", "Inertia",
+           "side_force_coefficient", "compiled"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -283,6 +283,14 @@ def saturate_inputs(u, p: PlantParams) -> tuple[float, float, float]:
     lo, hi = p.thrust_min, p.thrust_max
     th = lo if th < lo else hi if th > hi else th
     return de, dr, th
+
+
+def at_limits(u, p: PlantParams) -> tuple[bool, bool, bool]:
+    """Whether the elevator, rudder and thrust commands are at or beyond their limits (a
+    controller that clips its own command sits exactly on the limit while saturated)."""
+    return (not p.elevator_min < u[0] < p.elevator_max,
+            not p.rudder_min < u[1] < p.rudder_max,
+            not p.thrust_min < u[2] < p.thrust_max)
 
 
 def derivatives(t: float, x, u, params: PlantParams) -> np.ndarray:

@@ -7,7 +7,7 @@ Physics lives in `plant.dynamics`; frames and units in `plant/README.md`.
 Timing: no direct feedthrough. During doStep(t, dt) the inputs set before the call are
 held; the outputs afterwards are the state at t + dt. GPS position is sampled at
 k * gps_period (the state at that instant, on the substep grid) and held between fixes.
-Saturated-time counters add dt whenever a command is beyond its limit during a step.
+Saturated-time counters add dt whenever a command is at or beyond its limit during a step.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import math
 
 from fmikit.base import MavFmuBase
 from fmikit.errors import InputError
-from plant.dynamics import air_data, saturate_inputs
+from plant.dynamics import air_data, at_limits, saturate_inputs
 from plant.integrate import rk4_step
 from plant.params import load_params
 from plant.state import N_STATES, S
@@ -80,7 +80,7 @@ class MavPlantSlave(MavFmuBase):
         self.add_real("gps_east", "output", "m", "GPS east, held between fixes", start=0.0)
         for name in ("elevator", "rudder", "thrust"):
             self.add_real(f"sat_time_{name}", "output", "s",
-                          f"time with the {name} command beyond its limit", start=0.0)
+                          f"time with the {name} command at or beyond its limit", start=0.0)
         for key, value in PAPER_INITIAL.items():
             self.add_real(f"init_{key}", "parameter", _INIT_UNITS[key],
                           f"initial {key} (default: the paper's initial conditions)",
@@ -142,12 +142,12 @@ class MavPlantSlave(MavFmuBase):
         if not all(math.isfinite(v) for v in x):
             raise FloatingPointError(f"plant state became non-finite at t = {t + dt:.4f} s")
         self._x = x
-        de, dr, th = saturate_inputs(u, p)
-        if de != u[0]:
+        sat_e, sat_r, sat_t = at_limits(u, p)
+        if sat_e:
             self.sat_time_elevator += dt
-        if dr != u[1]:
+        if sat_r:
             self.sat_time_rudder += dt
-        if th != u[2]:
+        if sat_t:
             self.sat_time_thrust += dt
         self._publish(u)
         return True

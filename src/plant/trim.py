@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from fmikit.errors import InputError
 from plant.dynamics import air_data, airframe_derivatives
 from plant.params import PlantParams
 from plant.state import N_STATES, S
@@ -26,8 +27,8 @@ from plant.state import N_STATES, S
 __all__ = ["TrimResult", "trim", "trim_state", "TrimError"]
 
 
-class TrimError(RuntimeError):
-    """The trim problem could not be solved."""
+class TrimError(InputError):
+    """The trim problem is not posed right (e.g. airspeed <= 0, climb faster than flight)."""
 
 
 @dataclass(frozen=True)
