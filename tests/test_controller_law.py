@@ -33,20 +33,19 @@ def test_packaged_gains_meet_the_closed_loop_targets():
     """Packaged gain: 3x7, discrete spectral radius < 1 at the design and operating points,
     short-period / Dutch-roll damping >= 0.4 at the design point (paper Table igcclose1:
     0.404, 0.429), spiral, altitude and guidance in the LHP; recorded gamma >= its sweep."""
-    from controller.report import closed_loop_modes
+    from controller.report import closed_loop_modes_at
 
     g = load_gain_file(PACKAGED)
     d = g.doc
-    assert d["modes"]["spectral_radius"] < 1 and g.spectral_radius < 1
-    assert d["modes"]["short_period"]["zeta"] >= 0.4 - 1e-4
-    assert d["modes"]["dutch_roll"]["zeta"] >= 0.4 - 1e-4
-    assert d["modes"]["spiral"]["pole"] < 0 and d["modes"]["altitude"]["pole"] < 0
     assert d["gamma_sweep"] <= d["gamma"] * 1.001
-    rep = closed_loop_modes(PACKAGED)
-    for k in ("short_period", "phugoid", "dutch_roll", "roll_subsidence", "spiral", "altitude",
-              "guidance", "elevator_servo", "rudder_servo", "spectral_radius"):
-        assert k in rep
+    # recomputed from F and today's plant at the paper's trim (not the file's own record):
+    # the controller issue's targets (rho < 1; spiral, altitude, guidance in the LHP;
+    # short-period and Dutch-roll damping >= 0.4, the paper reaches 0.404 and 0.429)
+    rep = closed_loop_modes_at(PACKAGED, None, 8.0, 0.8, 1.0)
     assert rep["spectral_radius"] < 1
+    assert rep["short_period"]["zeta"] >= 0.4 and rep["dutch_roll"]["zeta"] >= 0.4
+    assert rep["spiral"]["pole"] < 0 and rep["altitude"]["pole"] < 0
+    assert rep["guidance"]["zeta"] > 0
     assert load_gain_file(ROLLHOLD).spectral_radius < 1
 
 

@@ -58,10 +58,13 @@ def test_bad_data_file_names_the_key(mutate, fragment):
         params_from_dict(doc, origin="mav150.toml")
 
 
-def test_inertia_is_realisable():
-    ixx, iyy, izz, ixz = P.inertia
-    assert ixx + iyy >= izz and iyy + izz >= ixx and izz + ixx >= iyy  # triangle inequalities
-    assert np.all(np.linalg.eigvalsh(np.array([[ixx, 0, -ixz], [0, iyy, 0], [-ixz, 0, izz]])) > 0)
+def test_unrealisable_inertia_is_rejected():
+    """The tensor is built from second moments of mass (always satisfies the triangle
+    inequalities); what can still be wrong is a product larger than sqrt(s_xx s_zz)."""
+    doc = _doc()
+    doc["mass"]["s_xz"]["value"] = 2.0 * math.sqrt(P.s_xx * P.s_zz)
+    with pytest.raises(ParameterFileError, match="s_xz.*not realisable"):
+        params_from_dict(doc, origin="mav150.toml")
 
 
 # ---------------------------------------------------------------- trim

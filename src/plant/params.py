@@ -47,7 +47,7 @@ SCHEMA: dict[str, tuple[str, str, str]] = {
     "alpha_stall": ("aero", "rad", "stall angle of attack (blend centre)"),
     "stall_sharpness": ("aero", "1/rad", "sigmoid sharpness M of the stall blend"),
     "CD0": ("aero", "1", "zero-lift drag coefficient"),
-    "CD_k": ("aero", "1", "induced-drag factor K in K (CL - CL0)^2 ... (K = 1/(pi e A))"),
+    "CD_k": ("aero", "1", "induced-drag factor K in CD = CD0 + K CL_w^2 (K = 1/(pi e A))"),
     "CD_beta": ("aero", "1/rad2", "drag due to sideslip squared"),
     "Cm0": ("aero", "1", "pitching moment at alpha = 0, wing-body"),
     "Cm_alpha": ("aero", "1/rad", "pitch stiffness, wing-body part"),

@@ -86,7 +86,10 @@ def trim_state(z, airspeed: float, turn_rate: float, h: float = 20.0) -> list[fl
     return x
 
 
-_SCALE = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 10.0, 1.0])  # accelerations: m/s2 vs rad/s2
+#: residual scales: u', v', w' [m/s2], p', q', r' [rad/s2], h' - climb [m/s]. Angular
+#: accelerations run about 10x the linear ones for the same trim error here (M_alpha ~
+#: 1200 1/s2 vs Z_alpha ~ 24 m/s2 per rad), so they are divided by 10 to weigh alike.
+_SCALE = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 10.0, 1.0])
 
 
 def _residual(z, p: PlantParams, va: float, turn: float, climb: float) -> np.ndarray:
@@ -104,6 +107,9 @@ def trim(params: PlantParams, airspeed: float = 8.0, turn_rate: float = 0.0,
     if abs(climb_rate) >= airspeed:
         raise TrimError(f"climb rate {climb_rate} m/s must be below the airspeed {airspeed} m/s")
     p = params
+    # search box of z = [alpha, beta, phi, theta, elevator, rudder, thrust] [rad x6, N]:
+    # alpha past stall both ways, |beta| < 34 deg, |phi|, |theta| < 83 deg (Euler
+    # kinematics singular at 90), +-57 deg of surface and 2 N of thrust without limits
     lo = [-0.5, -0.6, -1.45, -1.45, -1.0, -1.0, 0.0]
     hi = [0.9, 0.6, 1.45, 1.45, 1.0, 1.0, 2.0]
     if enforce_limits:
