@@ -17,7 +17,7 @@ import math
 from fmikit.base import MavFmuBase
 from fmikit.errors import InputError
 from plant.dynamics import air_data, at_limits, saturate_inputs
-from plant.integrate import rk4_step
+from plant.integrate import rk4_step, substeps_for
 from plant.params import load_params
 from plant.state import N_STATES, S
 
@@ -125,7 +125,7 @@ class MavPlantSlave(MavFmuBase):
             if not math.isfinite(value):
                 raise InputError(f"input '{name}' is not finite ({value!r}) at t = {t:.4f} s")
         p = self._params
-        n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
+        n_sub = substeps_for(dt, self.substep)
         h = dt / n_sub
         x = self._x
         # GPS instants t0 + k * gps_period (k integer, never accumulated): the fix is the

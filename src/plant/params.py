@@ -90,7 +90,6 @@ SCHEMA: dict[str, tuple[str, str, str]] = {
     "rudder_max": ("limits", "rad", "rudder upper limit"),
     "thrust_min": ("limits", "N", "thrust lower limit"),
     "thrust_max": ("limits", "N", "thrust upper limit"),
-    "stall_speed": ("limits", "m/s", "stall airspeed (paper table 1)"),
 }
 
 
@@ -156,7 +155,6 @@ class PlantParams:
     rudder_max: float
     thrust_min: float
     thrust_max: float
-    stall_speed: float
 
     # ---- derived quantities -------------------------------------------------
     @property
