@@ -59,7 +59,7 @@ def run_design(args) -> int:
         from plant.params import load_params
 
         params = load_params(args.params)
-    from master.paths import check_file_out
+    from fmikit.paths import check_file_out
 
     if args.seed < 0:
         raise InputError(f"--seed must be a non-negative integer, got {args.seed}")

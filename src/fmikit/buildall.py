@@ -60,10 +60,9 @@ def run_build(args: argparse.Namespace) -> int:
     so one unfinished component does not block the rest. Exit code 1 if any failed.
     """
     names = args.only or list(SPECS)
-    out = Path(args.out)
-    for parent in (out, *out.parents):
-        if parent.exists() and not parent.is_dir():
-            raise InputError(f"--out {out}: {parent} is a file, not a folder")
+    from fmikit.paths import check_dir_out
+
+    check_dir_out(args.out)
     failed = []
     for name in names:
         try:

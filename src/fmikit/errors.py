@@ -12,6 +12,7 @@ __all__ = [
     "FmuStateError",
     "InputError",
     "MavIgcError",
+    "OutputPathError",
     "VendoringError",
 ]
 
@@ -42,3 +43,7 @@ class FmuBuildError(MavIgcError):
 
 class VendoringError(FmuBuildError):
     """A vendored source still imports a bare project package, or uses a forbidden form."""
+
+
+class OutputPathError(InputError):
+    """An output path cannot be used: it is a file, or a folder that is not a result."""

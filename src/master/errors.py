@@ -8,7 +8,11 @@ started and then failed is not an exception at all: the engine returns a
 
 from __future__ import annotations
 
-from fmikit.errors import InputError, MavIgcError
+from fmikit.errors import (
+    InputError,
+    MavIgcError,
+    OutputPathError,  # noqa: F401 - re-exported
+)
 
 __all__ = [
     "ScenarioError",
@@ -52,10 +56,6 @@ class FmuLoadError(InputError):
 
 class NotImplementedYet(MavIgcError):
     """A sub-command exists in the CLI but is not implemented yet (exit 1)."""
-
-
-class OutputPathError(InputError):
-    """An output path cannot be used: it is a file, or a folder that is not a result."""
 
 
 class ParameterRejectedError(InputError):

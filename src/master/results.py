@@ -197,16 +197,12 @@ def check_out_dir(out_dir: Path) -> None:
 
     A run replaces its output folder as a whole; that must never delete a user's files.
     """
+    from fmikit.paths import check_dir_out
     from master.errors import OutputPathError
 
-    out_dir = Path(out_dir)
-    for parent in out_dir.parents:
-        if parent.exists() and not parent.is_dir():
-            raise OutputPathError(f"--out {out_dir}: {parent} is a file, not a folder")
+    out_dir = check_dir_out(out_dir)  # not a file, no file in the way above it
     if not out_dir.exists():
         return
-    if not out_dir.is_dir():
-        raise OutputPathError(f"--out {out_dir}: is a file; give a folder for the results")
     foreign = sorted(p.name for p in out_dir.iterdir() if p.name not in RESULT_FILES)
     if foreign:
         raise OutputPathError(

@@ -181,13 +181,11 @@ def build_ssd(scenario, system, interfaces) -> ET.Element:
 
 
 def _check_out(out: Path) -> None:
-    from master.paths import check_file_out
+    from fmikit.paths import check_file_out
 
-    check_file_out(out)
+    check_file_out(out)  # not a folder, no file in the way above it
     if out.suffix.lower() != ".ssp":
         raise SspExportError(f"--out {out}: the file name must end in '.ssp'")
-    if out.is_dir():
-        raise SspExportError(f"--out {out}: is a folder, expected a .ssp file name")
 
 
 def export_ssp(scenario_path: Path | str, out: Path | str | None = None) -> Path:

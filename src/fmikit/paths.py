@@ -1,10 +1,12 @@
-"""Output-path checks done before any work, so a bad --out costs nothing and says why."""
+"""Output-path checks done before any work, so a bad --out costs nothing and says why.
+
+Host-side helpers of the CLI commands (standard library only, as all of fmikit)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from master.errors import OutputPathError
+from fmikit.errors import OutputPathError
 
 __all__ = ["check_file_out", "check_dir_out"]
 
