@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
+
+# The compiled plant kernel (plant.kernel) is built on first use into a cache of this test
+# session, not the user's ~/.cache: every session exercises the compile path.
+os.environ.setdefault("MAV_IGC_CACHE", tempfile.mkdtemp(prefix="mav_igc_cache_"))
 
 
 @pytest.fixture(scope="session")

@@ -178,3 +178,39 @@ def test_project_fmus_declare_their_runtime_requirements(built_fmus):
         with zipfile.ZipFile(built_fmus(name)) as z:
             reqs = z.read("resources/requirements.txt").decode().split()
         assert reqs == ["numpy"], (name, reqs)
+
+
+def test_every_python_file_ships_hash_checked_bytecode(built_fmus):
+    """Each resources/*.py has a __pycache__ pyc for this Python that is CHECKED_HASH
+    (PEP 552: flags 0b11) over exactly that source, so the fresh folder a host extracts
+    per instantiation imports without compiling, and an edited source is recompiled."""
+    import importlib.util
+    import sys
+    import zipfile
+    from pathlib import PurePosixPath
+
+    with zipfile.ZipFile(built_fmus(TOYLAG)) as z:
+        names = set(z.namelist())
+        sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+        assert len(sources) > 5
+        for name in sources:
+            p = PurePosixPath(name)
+            pyc = str(p.parent / "__pycache__" / f"{p.stem}.{sys.implementation.cache_tag}.pyc")
+            assert pyc in names, name
+            head = z.read(pyc)[:16]
+            assert head[:4] == importlib.util.MAGIC_NUMBER, name
+            assert int.from_bytes(head[4:8], "little") == 0b11, name
+            assert head[8:16] == importlib.util.source_hash(z.read(name)), name
+
+
+def test_tracebacks_from_bytecode_name_the_extracted_source(built_fmus):
+    """The pyc was compiled elsewhere; the traceback an FMU logs must still name the
+    source file in the folder the host extracted (the import system fixes co_filename)."""
+    with hosted(built_fmus(TOYLAG)) as host:
+        fmu = host.instantiate("faulty", {"fail_at": 0.0})
+        with pytest.raises(FMICallException):
+            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
+        extracted = str(host.dir)
+    text = next(m[3] for m in host.messages if m[1] == 3)
+    frames = [line for line in text.splitlines() if line.strip().startswith("File ")]
+    assert frames and any(extracted in f and "toylag/fmu.py" in f for f in frames), text

@@ -83,3 +83,63 @@ def test_plant_gps_fixes_every_period_for_any_step(built_fmus):
                 changes.append((k + 1) * dt)
                 last = g
     np.testing.assert_allclose(changes, [1.0, 2.0, 3.0, 4.0], atol=0.005)
+
+
+_HAVE_CC = bool(__import__("shutil").which("cc") or __import__("shutil").which("gcc"))
+
+
+@pytest.mark.skipif(not _HAVE_CC, reason="no C compiler: the FMU ships no kernel")
+def test_plant_fmu_runs_the_compiled_kernel_it_ships(built_fmus):
+    """The build puts the kernel and its sidecar in the vendored plant package; the
+    sidecar records the very files inside the FMU, so the FMU loads it without
+    translating, and says so in its log."""
+    import hashlib
+    import json
+    import zipfile
+    from pathlib import PurePosixPath
+
+    path = built_fmus("MavPlant")
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+        libs = [n for n in names if "/plant/_native/mav150_rk4_" in n and n.endswith(".so")]
+        assert len(libs) == 1, libs
+        side = json.loads(z.read(libs[0][:-3] + ".json"))
+        plant_dir = PurePosixPath(libs[0]).parent.parent
+        for name, digest in side["sources"].items():
+            assert hashlib.sha256(z.read(f"{plant_dir}/{name}")).hexdigest()[:16] == digest
+    with hosted(path) as host:
+        host.instantiate("plant")
+    texts = [m[3] for m in host.messages]
+    assert any("plant integration: compiled kernel" in t and "_native" in t for t in texts), texts
+
+
+_RUN = """
+import json, sys
+from fmpy import simulate_fmu
+r = simulate_fmu(sys.argv[1], stop_time=3.0, output_interval=0.02,
+                 output=["north", "east", "h", "phi", "theta", "psi", "p", "q", "r", "u", "v",
+                         "w", "gps_north", "airspeed", "alpha", "beta"])
+print(json.dumps([list(map(float, row)) for row in r]))
+"""
+
+
+@pytest.mark.skipif(not _HAVE_CC, reason="no C compiler: the FMU ships no kernel")
+def test_plant_fmu_python_and_compiled_paths_are_bit_identical(built_fmus):
+    """MAV_IGC_KERNEL=python forces the FMU onto its Python stepper: 3 s of the paper's
+    open-loop spiral (trim inputs held) through fmpy give the same doubles either way."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    path = str(built_fmus("MavPlant"))
+    out = {}
+    for mode in ("python", "c"):
+        env = dict(os.environ, MAV_IGC_KERNEL=mode)
+        proc = subprocess.run([sys.executable, "-c", _RUN, path], env=env,
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        out[mode] = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(out["c"]) == 151
+    assert out["python"] == out["c"]
+    assert abs(out["c"][-1][3]) > 0.05  # the spiral is under way: a real comparison

@@ -30,6 +30,7 @@ import json
 import math
 import traceback
 from abc import abstractmethod
+from operator import attrgetter
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -157,6 +158,7 @@ class MavFmuBase(Fmi2Slave):
         super().__init__(**kwargs)
         self._units: dict[str, str] = {}
         self._failure: str | None = None
+        self._vr_plans: dict[tuple, tuple[tuple[str, ...], Any]] = {}
         if self.default_step_size is not None:
             self.default_experiment = DefaultExperiment(
                 start_time=0.0, step_size=self.default_step_size
@@ -356,6 +358,48 @@ class MavFmuBase(Fmi2Slave):
                                          exc).splitlines()[0]
             return False
         return ok is None or bool(ok)
+
+    # get/set: pythonfmu's loops look every variable up and call a lambda per value; a
+    # master asks for the same value-reference lists every step, so each list is checked
+    # once and then served by one attrgetter (same values, same TypeError on a wrong type).
+    def _plan(self, vrs, cls) -> tuple[tuple[str, ...], Any]:
+        key = (cls, tuple(vrs))
+        try:
+            return self._vr_plans[key]
+        except KeyError:
+            pass
+        names = []
+        for vr in key[1]:
+            var = self.vars.get(vr)
+            if not isinstance(var, cls):
+                raise TypeError(f"Variable with valueReference={vr} is not of type "
+                                f"{cls.__name__}!")
+            names.append(var.name)
+        get = attrgetter(*names) if len(names) > 1 else (
+            (lambda obj, _g=attrgetter(names[0]): (_g(obj),)) if names else (lambda obj: ()))
+        plan = self._vr_plans[key] = (tuple(names), get)
+        return plan
+
+    def get_real(self, vrs):
+        return [float(v) for v in self._plan(vrs, Real)[1](self)]
+
+    def get_integer(self, vrs):
+        return [int(v) for v in self._plan(vrs, Integer)[1](self)]
+
+    def get_boolean(self, vrs):
+        return [bool(v) for v in self._plan(vrs, Boolean)[1](self)]
+
+    def set_real(self, vrs, values):
+        for name, value in zip(self._plan(vrs, Real)[0], values, strict=True):
+            setattr(self, name, value)
+
+    def set_integer(self, vrs, values):
+        for name, value in zip(self._plan(vrs, Integer)[0], values, strict=True):
+            setattr(self, name, value)
+
+    def set_boolean(self, vrs, values):
+        for name, value in zip(self._plan(vrs, Boolean)[0], values, strict=True):
+            setattr(self, name, value)
 
     def _get_fmu_state(self) -> dict[str, Any]:
         def capture():

@@ -78,6 +78,11 @@ class FmuSpec:
         requirements: the third-party packages the FMU's code imports at run time,
             written to `resources/requirements.txt` (the file `pythonfmu deploy` reads),
             so what the embedding interpreter needs is machine-readable.
+        native: (folder, "module:function") pairs: compiled parts built at build time
+            for this platform. `function(dest)` (imported from the host's source tree)
+            writes into `folder` (relative to the vendor root, e.g. "plant/_native"). A
+            failure (no C compiler, say) is a warning: the FMU still works, slower, on the
+            pure-Python path its code falls back to.
     """
 
     name: str
@@ -88,6 +93,7 @@ class FmuSpec:
     source_roots: tuple[Path, ...] = (SRC,)
     options: Mapping[str, Any] = field(default_factory=dict, hash=False)
     requirements: tuple[str, ...] = ("numpy",)
+    native: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self):
         if not self.name.isidentifier():
@@ -103,6 +109,11 @@ class FmuSpec:
         object.__setattr__(self, "data", tuple(self.data))
         object.__setattr__(self, "exclude", tuple(self.exclude))
         object.__setattr__(self, "requirements", tuple(self.requirements))
+        object.__setattr__(self, "native", tuple((str(f), str(h)) for f, h in self.native))
+        for folder, hook in self.native:
+            if folder.split("/")[0] not in self.packages or ":" not in hook:
+                raise FmuBuildError(f"FMU {self.name}: native part ({folder!r}, {hook!r}) "
+                                    "must be (folder in a vendored package, 'module:function')")
         object.__setattr__(self, "source_roots", tuple(Path(p) for p in self.source_roots))
 
 
@@ -265,6 +276,21 @@ def _stage(spec: FmuSpec, files: Mapping[str, Path], stage: Path, vendor: str) -
     return script
 
 
+def _build_native(spec: FmuSpec, root: Path) -> None:
+    """Run the spec's native build hooks into the staged vendor tree (warn on failure)."""
+    import importlib
+
+    for folder, hook in spec.native:
+        module, _, fn = hook.partition(":")
+        try:
+            path = getattr(importlib.import_module(module), fn)(root / folder)
+        except Exception as exc:  # the FMU falls back to its Python path
+            log.warning("FMU %s: native part %s not built (%s); the FMU will use its "
+                        "pure-Python path", spec.name, hook, exc)
+            continue
+        log.info("FMU %s: native part %s", spec.name, Path(path).name)
+
+
 def _check_slave(spec: FmuSpec, vendor: str) -> None:
     """Import the vendored slave class; raise FmuBuildError naming what is missing."""
     import importlib
@@ -304,6 +330,37 @@ def _forget(stage: Path, vendor: str, stem: str) -> None:
         del sys.modules[key]
 
 
+def _add_bytecode(fmu: Path) -> None:
+    """Add hash-checked bytecode of every Python file under resources/ to the FMU.
+
+    A host extracts an FMU into a fresh folder per instantiation, so Python would compile
+    every vendored module again each time (about 40 ms of a 0.1 s start, measured). The
+    `__pycache__/<name>.<cache tag>.pyc` files are CHECKED_HASH pycs: valid only while the
+    source's hash matches (zip extraction does not keep mtimes) and only for the same
+    Python version (others ignore them and compile as before).
+    """
+    import py_compile
+    import zipfile
+
+    tag = sys.implementation.cache_tag
+    if tag is None:
+        return
+    with tempfile.TemporaryDirectory(prefix="fmikit_pyc_") as tmp, \
+            zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as z:
+        names = set(z.namelist())
+        for name in sorted(n for n in names if n.startswith("resources/") and n.endswith(".py")):
+            pure = PurePosixPath(name)
+            arc = str(pure.parent / "__pycache__" / f"{pure.stem}.{tag}.pyc")
+            if arc in names:
+                continue
+            src = Path(tmp) / "m.py"
+            src.write_bytes(z.read(name))
+            out = py_compile.compile(
+                str(src), cfile=str(Path(tmp) / "m.pyc"), dfile=name, doraise=True,
+                invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+            z.write(out, arcname=arc)
+
+
 def build_fmu(spec: FmuSpec, out_dir: str | Path) -> Path:
     """Build `spec` into `out_dir/<name>.fmu`, validate it and return its path.
 
@@ -322,6 +379,7 @@ def build_fmu(spec: FmuSpec, out_dir: str | Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="fmikit_") as tmp:
         stage = Path(tmp)
         script = _stage(spec, files, stage, vendor)
+        _build_native(spec, stage / vendor)
         reqs = stage / "requirements.txt"
         reqs.write_text("".join(f"{r}\n" for r in spec.requirements), encoding="utf-8")
         sys.path.insert(0, str(stage))
@@ -337,6 +395,7 @@ def build_fmu(spec: FmuSpec, out_dir: str | Path) -> Path:
                                 f"{_unvendor(exc, vendor)}") from exc
         finally:
             _forget(stage, vendor, script.stem)
+    _add_bytecode(Path(fmu))
     problems = validate_fmu(str(fmu))
     if problems:
         raise FmuBuildError(f"FMU {spec.name} ({fmu}) fails fmpy validate:\n  "

@@ -3,7 +3,7 @@
 Same scenario file, same model code, same schedule as `mav-igc run`, but the plant,
 supervisor and controller are called as Python functions instead of through three FMUs:
 
-- plant: `plant.integrate.rk4_step` with ceil(dt / substep) equal substeps, GPS fix at
+- plant: `plant.integrate.advance_sampled` with ceil(dt / substep) equal substeps, GPS fix at
   the first substep end at or after each k * gps_period, saturation timers,
   `plant.dynamics.air_data` for the air data (exactly what `plant.fmu.MavPlantSlave.step` does);
 - supervisor: `supervisor.algorithm.update` at every sample instant, then `output`
@@ -226,7 +226,7 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
     """
     from master.results import summarize
     from plant.dynamics import air_data, at_limits, saturate_inputs
-    from plant.integrate import rk4_step, substeps_for
+    from plant.integrate import advance_sampled
     from plant.state import S
     from supervisor.algorithm import SupervisorInputs, initial_state, output, update
 
@@ -241,7 +241,6 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
                               f"step {step} s")
     h_macro = tick_ns / NS_PER_S
     p, x, substep, gps_period, wind = _plant_setup(scenario)
-    gps_tol = 1e-9 * gps_period
     sp = _supervisor_params(scenario)
     cparams = scenario.component("controller").parameters
     ctl = controller if controller is not None else default_controller(
@@ -332,15 +331,10 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
                                          prow[9], srow[0], srow[3], srow[4], h_ref)))
             else:
                 u = (cmd[0], cmd[1], cmd[2], *wind)
-                n_sub = substeps_for(h_macro, substep)
-                hs = h_macro / n_sub
-                for i in range(1, n_sub + 1):
-                    x = rk4_step(x, u, hs, p)
-                    t_end = t + i * hs
-                    if gps_k * gps_period <= t_end + gps_tol:
-                        gps_n, gps_e = x[S.NORTH], x[S.EAST]
-                        while gps_k * gps_period <= t_end + gps_tol:
-                            gps_k += 1
+                x, gps_k, fix = advance_sampled(x, u, t, h_macro, substep, gps_period,
+                                                gps_k, p)
+                if fix is not None:
+                    gps_n, gps_e = fix[S.NORTH], fix[S.EAST]
                 if not all(math.isfinite(v) for v in x):
                     failure = (f"plant state became non-finite at t = {t + h_macro:.4f} s; "
                                f"results up to t={t:g} s are partial")

@@ -217,8 +217,11 @@ class _Instance:
         self.messages: list[FmuMessage] = []
         # filled by the engine
         self.out_names: dict[str, list[str]] = {}
-        self.gets: list[tuple[Any, Any, int, Any]] = []  # (fn, vr_arr, n, val_arr)
-        self.sets: list[tuple[Any, Any, int, Any, list[tuple[int, Any, int]]]] = []
+        self.gets: list[tuple[Any, Any, Any, Any]] = []  # (fn, vr_arr, c_size_t n, val_arr)
+        self.sets: list[tuple[Any, Any, Any, Any, list[tuple[int, Any, int]]]] = []
+        self.comp = None  # c_void_p of the fmi2Component
+        self.do_step = None
+        self.h_c = None  # c_double step [s]
 
 
 def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
@@ -411,7 +414,7 @@ def run_system(system: System, options: RunOptions,
         hyper = 1
         for inst in ordered:
             hyper = hyper * inst.period // math.gcd(hyper, inst.period)
-        schedule = [[(inst, inst.fmu._functions["fmi2DoStep"], inst.fmu.component)
+        schedule = [[(inst, inst.do_step, inst.comp, inst.h_c)
                      for inst in ordered if j % inst.period == 0] for j in range(hyper)]
 
         if options.progress and hit is None:
@@ -422,17 +425,19 @@ def run_system(system: System, options: RunOptions,
         every = max(1, n_ticks // 200)
         finite = options.check_finite
         stop_on_warning = options.stop_on_warning
+        c_double = ctypes.c_double
         k = 0
         while hit is None and k < n_ticks:
             t = k * tick_ns / NS_PER_S
-            for inst, do_step, comp in schedule[k % hyper]:
+            t_c = c_double(t)
+            for inst, do_step, comp, h_c in schedule[k % hyper]:
                 for fn, vr, n, val, plan in inst.sets:
                     for d, src, s in plan:
                         val[d] = src[s]
                     st = fn(comp, vr, n, val)
                     if st:
                         _status_fail(inst, st, "set inputs", t, stop_on_warning)
-                st = do_step(comp, t, inst.h, 1)
+                st = do_step(comp, t_c, h_c, 1)
                 if st:
                     _status_fail(inst, st, "doStep", t, stop_on_warning)
                 for fn, vr, n, val in inst.gets:
@@ -484,9 +489,24 @@ def run_system(system: System, options: RunOptions,
                      wall_time_s=wall, messages=sink, failed_role=failed_role)
 
 
+def _raw(inst: _Instance, name: str):
+    """A fresh ctypes pointer to FMI function `name`, without argtypes: the loop passes
+    every argument already converted (c_void_p, arrays, c_size_t, c_double), which saves
+    ctypes' per-argument conversion (about 0.6 us of a 3 us call, measured)."""
+    fn = inst.fmu.dll[name]  # __getitem__: not the object fmpy configured
+    fn.argtypes = None
+    fn.restype = ctypes.c_int
+    return fn
+
+
 def _resolve(inst, system, interfaces, real_idx, int_idx, rbuf_c, ibuf_c) -> None:
     """Pre-resolve value references and build ctypes arrays for gets and sets."""
-    fns = inst.fmu._functions
+    fns = {name: _raw(inst, name) for name in (
+        "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger",
+        "fmi2SetBoolean", "fmi2DoStep")}
+    inst.comp = ctypes.c_void_p(inst.fmu.component)
+    inst.do_step = fns["fmi2DoStep"]
+    inst.h_c = ctypes.c_double(inst.h)
     role = inst.role
     itf = inst.itf
     for typ, buf_idx, buf_c, fname in (("Real", real_idx, rbuf_c, "fmi2GetReal"),
@@ -500,7 +520,7 @@ def _resolve(inst, system, interfaces, real_idx, int_idx, rbuf_c, ibuf_c) -> Non
         assert idx == list(range(idx[0], idx[0] + len(idx)))
         vr = (ctypes.c_uint * len(outs))(*[v.vr for v in outs])
         val = (_CT[typ] * len(outs)).from_buffer(buf_c, idx[0] * ctypes.sizeof(_CT[typ]))
-        inst.gets.append((fns[fname], vr, len(outs), val))
+        inst.gets.append((fns[fname], vr, ctypes.c_size_t(len(outs)), val))
     for typ, buf_idx, buf_c, fname in (("Real", real_idx, rbuf_c, "fmi2SetReal"),
                                        ("Integer", int_idx, ibuf_c, "fmi2SetInteger"),
                                        ("Boolean", int_idx, ibuf_c, "fmi2SetBoolean")):
@@ -511,7 +531,7 @@ def _resolve(inst, system, interfaces, real_idx, int_idx, rbuf_c, ibuf_c) -> Non
         vr = (ctypes.c_uint * len(cons))(*[itf.variables[c.to_var].vr for c in cons])
         val = (_CT[typ] * len(cons))()
         plan = [(d, buf_c, buf_idx[f"{c.from_role}.{c.from_var}"]) for d, c in enumerate(cons)]
-        inst.sets.append((fns[fname], vr, len(cons), val, plan))
+        inst.sets.append((fns[fname], vr, ctypes.c_size_t(len(cons)), val, plan))
 
 
 def _status_fail(inst: _Instance, st: int, what: str, t: float, stop_on_warning: bool) -> None:
@@ -523,7 +543,7 @@ def _status_fail(inst: _Instance, st: int, what: str, t: float, stop_on_warning:
 
 
 def _get_outputs(inst: _Instance, t: float) -> None:
-    comp = inst.fmu.component
+    comp = inst.comp
     for fn, vr, n, val in inst.gets:
         st = fn(comp, vr, n, val)
         if st:
@@ -531,7 +551,7 @@ def _get_outputs(inst: _Instance, t: float) -> None:
 
 
 def _set_inputs(inst: _Instance, t: float) -> None:
-    comp = inst.fmu.component
+    comp = inst.comp
     for fn, vr, n, val, plan in inst.sets:
         for d, src, s in plan:
             val[d] = src[s]

@@ -1,6 +1,6 @@
 """`MavPlantSlave`: the MAV plant as an FMI 2.0 co-simulation FMU (pythonfmu 0.7.0).
 
-Thin on purpose: inputs are copied into the input vector, `plant.integrate.rk4_step`
+Thin on purpose: inputs are copied into the input vector, `plant.integrate.advance_sampled`
 advances the state with a fixed substep on an integer grid, outputs are copied out.
 Physics lives in `plant.dynamics`; frames and units in `plant/README.md`.
 
@@ -17,7 +17,7 @@ import math
 from fmikit.base import MavFmuBase
 from fmikit.errors import InputError
 from plant.dynamics import air_data, at_limits, saturate_inputs
-from plant.integrate import rk4_step, substeps_for
+from plant.integrate import advance_sampled, uses_kernel
 from plant.params import load_params
 from plant.state import N_STATES, S
 
@@ -113,6 +113,9 @@ class MavPlantSlave(MavFmuBase):
                 raise InputError(f"parameter '{name}' must be a positive number of s, "
                                  f"got {value!r}")
         self._x = x
+        lib = uses_kernel(self._params, allow_compile=False)
+        self.log(f"plant integration: {'compiled kernel ' + lib if lib else 'Python stepper'}",
+                 )
         self._gps_k = 1  # next GPS instant is gps_k * gps_period after t0
         self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
         self.sat_time_elevator = self.sat_time_rudder = self.sat_time_thrust = 0.0
@@ -125,20 +128,11 @@ class MavPlantSlave(MavFmuBase):
             if not math.isfinite(value):
                 raise InputError(f"input '{name}' is not finite ({value!r}) at t = {t:.4f} s")
         p = self._params
-        n_sub = substeps_for(dt, self.substep)
-        h = dt / n_sub
-        x = self._x
-        # GPS instants t0 + k * gps_period (k integer, never accumulated): the fix is the
-        # state at the first substep end at or after the instant (exact when the instant
-        # lies on the substep grid, as with the default 0.02 s step and 1 s period).
-        period, t_rel, tol = self.gps_period, t - self._t0, 1e-9 * self.gps_period
-        for i in range(1, n_sub + 1):
-            x = rk4_step(x, u, h, p)
-            t_end = t_rel + i * h
-            if self._gps_k * period <= t_end + tol:
-                self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
-                while self._gps_k * period <= t_end + tol:
-                    self._gps_k += 1
+        x, self._gps_k, fix = advance_sampled(self._x, u, t - self._t0, dt, self.substep,
+                                              self.gps_period, self._gps_k, p,
+                                              allow_compile=False)
+        if fix is not None:
+            self.gps_north, self.gps_east = fix[S.NORTH], fix[S.EAST]
         if not all(math.isfinite(v) for v in x):
             raise FloatingPointError(f"plant state became non-finite at t = {t + dt:.4f} s")
         self._x = x

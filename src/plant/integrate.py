@@ -8,6 +8,10 @@ once per step.
 The stepper is generated once per parameter set (`_stepper`): the 16 states are local
 variables and the stage vectors tuples, so no list is built between the four stages of
 the hot path (about 1.8 x faster than list arithmetic, identical to round-off).
+
+`advance` (and with it `rk4_step` and `integrate`) runs the compiled translation of the
+same equations and the same RK4 (`plant.kernel`) when a library is available, about 15 x
+faster and bit-identical; otherwise this generated Python stepper.
 """
 
 from __future__ import annotations
@@ -15,10 +19,12 @@ from __future__ import annotations
 import math
 
 from plant.dynamics import compiled, saturate_inputs
+from plant.kernel import kernel_for
 from plant.params import PlantParams
 from plant.state import S
 
-__all__ = ["rk4_step", "integrate", "substeps_for"]
+__all__ = ["advance", "advance_sampled", "rk4_step", "integrate", "substeps_for",
+           "uses_kernel"]
 
 _X = tuple(f"x{int(s)}" for s in S)  # local names of the state slots, in slot order
 
@@ -55,12 +61,40 @@ def _stepper(p: PlantParams):
         return ns["rk4"]
 
 
+def advance(x, u, h: float, n: int, p: PlantParams, allow_compile: bool = True) -> list[float]:
+    """n RK4 substeps of h [s] from state x (16 values) with the inputs u held; a new list.
+
+    Compiled (`plant.kernel`) when a library is available for this platform; with
+    `allow_compile` (host processes) one is built on first use if a C compiler is there.
+    """
+    k = kernel_for(p, allow_compile)
+    if k is not None:
+        de, dr, th = saturate_inputs(u, p)
+        return k.advance(x, (de, dr, th, u[3], u[4], u[5]), h, n)
+    step = _stepper(p)
+    x = list(x)
+    for _ in range(n):
+        x = step(x, u, h)
+    return x
+
+
+def uses_kernel(p: PlantParams, allow_compile: bool = True) -> str | None:
+    """The compiled library `advance` uses for `p` (its path), or None (Python stepper)."""
+    k = kernel_for(p, allow_compile)
+    return None if k is None else str(k.path)
+
+
 def rk4_step(x, u, h: float, p: PlantParams, t: float = 0.0) -> list[float]:
     """One RK4 step of length h [s] from state x (16 values) with held inputs u.
 
     The model is autonomous (no explicit time dependence), so t is accepted for the
     (t, x, u, params) convention only.
     """
+    return advance(x, u, h, 1, p)
+
+
+def python_step(x, u, h: float, p: PlantParams) -> list[float]:
+    """One RK4 step with the Python stepper, whatever kernel is available (reference)."""
     return _stepper(p)(x, u, h)
 
 
@@ -72,9 +106,33 @@ def substeps_for(dt: float, substep: float) -> int:
 def integrate(x, u, dt: float, substep: float, p: PlantParams) -> list[float]:
     """Advance x over dt [s] with ceil(dt/substep) equal RK4 substeps."""
     n = substeps_for(dt, substep)
+    return advance(x, u, dt / n, n, p)
+
+
+def advance_sampled(x, u, t_rel: float, dt: float, substep: float, period: float, k: int,
+                    p: PlantParams, allow_compile: bool = True):
+    """Advance x over [t_rel, t_rel + dt) [s] and sample it at the instants k * period.
+
+    ceil(dt/substep) equal RK4 substeps; the sample of instant k * period (k integer,
+    never accumulated) is the state at the first substep end at or after it (exact when
+    the instant lies on the substep grid, as with a 0.02 s step and a 1 s GPS).
+    Returns (x, k, sample): k the index of the next instant, sample the state at the last
+    instant reached in this step, or None.
+    """
+    n = substeps_for(dt, substep)
     h = dt / n
-    step = _stepper(p)
-    x = list(x)
-    for _ in range(n):
-        x = step(x, u, h)
-    return x
+    tol = 1e-9 * period
+    sample = None
+    i = 0
+    while i < n:
+        j = n  # the next substep end at or after an instant, else the end of the step
+        if k * period <= t_rel + n * h + tol:
+            j = next(j for j in range(i + 1, n + 1) if k * period <= t_rel + j * h + tol)
+        x = advance(x, u, h, j - i, p, allow_compile)
+        i = j
+        t_end = t_rel + j * h
+        if k * period <= t_end + tol:
+            sample = x
+            while k * period <= t_end + tol:
+                k += 1
+    return x, k, sample
