@@ -20,6 +20,8 @@ initialisation) with a message naming the file and the problem.
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 
 from controller.gains import load_gain_file
@@ -44,6 +46,7 @@ _INPUTS = (
 
 #: FMU input variable names in LawInput slot order (LawInput.Q -> "q", ...)
 _INPUT_NAMES = tuple(s.name.lower() for s in sorted(LawInput))
+_INPUT_VALUES = attrgetter(*_INPUT_NAMES)
 
 
 class IgcControllerSlave(MavFmuBase):
@@ -83,10 +86,10 @@ class IgcControllerSlave(MavFmuBase):
 
     # ---------------------------------------------------------------- copy in / out
     def _inputs(self) -> np.ndarray:
-        return np.array([getattr(self, name) for name in _INPUT_NAMES], dtype=float)
+        return np.array(_INPUT_VALUES(self), dtype=float)
 
     def _publish(self) -> None:
-        self.elevator_cmd, self.rudder_cmd, self.thrust_cmd = (float(v) for v in self._x)
+        self.elevator_cmd, self.rudder_cmd, self.thrust_cmd = self._x.tolist()
 
     def _load(self) -> LawParams:
         igc = load_gain_file(str(self.gain_file) or None, "igc")

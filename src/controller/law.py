@@ -86,7 +86,7 @@ def command(u, params: LawParams) -> np.ndarray:
         dy[6] = 0.0
         cmd = cmd + g.ff_u * dphi
     cmd = cmd + g.F @ dy
-    return np.clip(cmd, g.u_min, g.u_max)
+    return np.minimum(np.maximum(cmd, g.u_min), g.u_max)  # = np.clip, 2 us cheaper
 
 
 def initial_state(params: LawParams) -> np.ndarray:

@@ -335,7 +335,7 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
                                                 gps_k, p)
                 if fix is not None:
                     gps_n, gps_e = fix[S.NORTH], fix[S.EAST]
-                if not all(math.isfinite(v) for v in x):
+                if not math.isfinite(sum(x)) and not all(math.isfinite(v) for v in x):
                     failure = (f"plant state became non-finite at t = {t + h_macro:.4f} s; "
                                f"results up to t={t:g} s are partial")
                     break

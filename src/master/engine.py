@@ -37,6 +37,7 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
+import operator
 import shutil
 import sys
 import time as _time
@@ -560,6 +561,10 @@ def _set_inputs(inst: _Instance, t: float) -> None:
             _status_fail(inst, st, "set inputs", t, False)
 
 
+_OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
+        "true": operator.ne}  # "true": the signal is non-zero (compared with 0)
+
+
 def _compile_stops(stops, real_idx, int_idx, rbuf_c, ibuf_c, tick_ns):
     checks = []
     for s in stops:
@@ -571,25 +576,14 @@ def _compile_stops(stops, real_idx, int_idx, rbuf_c, ibuf_c, tick_ns):
             raise ConnectionCheckError(
                 f"stop condition: signal '{s.signal}' is not an output of any component")
         hold_ticks = int(round(s.hold_s * NS_PER_S)) // tick_ns  # trigger when held > hold
-        checks.append((s, buf, i, hold_ticks))
+        value = 0 if s.op == "true" else s.value
+        checks.append((s, buf, i, hold_ticks, _OPS[s.op], value))
     return checks
 
 
 def _check_stops(checks, held):
-    for j, (s, buf, i, hold) in enumerate(checks):
-        x = buf[i]
-        op = s.op
-        if op == "true":
-            ok = x != 0
-        elif op == "<":
-            ok = x < s.value
-        elif op == "<=":
-            ok = x <= s.value
-        elif op == ">":
-            ok = x > s.value
-        else:
-            ok = x >= s.value
-        if ok:
+    for j, (_s, buf, i, hold, op, value) in enumerate(checks):
+        if op(buf[i], value):
             held[j] += 1
             if held[j] > hold:
                 return ("stop", j)
@@ -603,7 +597,7 @@ def _stop_reason(hit, checks, rbuf, real_idx, t):
         names = [n for n, i in real_idx.items() if not math.isfinite(rbuf[i])]
         return ("failed", f"non-finite value in {', '.join(names[:5])} at t={t:g} s",
                 names[0] if names else None)
-    s, buf, i, _ = checks[hit[1]]
+    s, buf, i = checks[hit[1]][:3]
     what = s.reason or f"{s.signal} {s.op} {s.value}"
     return (s.outcome, f"{what} at t={t:g} s ({s.signal} = {buf[i]:g})", s.signal)
 

@@ -123,17 +123,19 @@ class MavPlantSlave(MavFmuBase):
 
     def step(self, t: float, dt: float) -> bool:
         u = self._inputs()
-        for name, value in zip(("elevator_cmd", "rudder_cmd", "thrust_cmd", "wind_north",
-                                "wind_east", "wind_down"), u, strict=True):
-            if not math.isfinite(value):
-                raise InputError(f"input '{name}' is not finite ({value!r}) at t = {t:.4f} s")
+        if not math.isfinite(sum(u)):  # a NaN or inf anywhere makes the sum non-finite
+            for name, value in zip(("elevator_cmd", "rudder_cmd", "thrust_cmd", "wind_north",
+                                    "wind_east", "wind_down"), u, strict=True):
+                if not math.isfinite(value):
+                    raise InputError(f"input '{name}' is not finite ({value!r}) at "
+                                     f"t = {t:.4f} s")
         p = self._params
         x, self._gps_k, fix = advance_sampled(self._x, u, t - self._t0, dt, self.substep,
                                               self.gps_period, self._gps_k, p,
                                               allow_compile=False)
         if fix is not None:
             self.gps_north, self.gps_east = fix[S.NORTH], fix[S.EAST]
-        if not all(math.isfinite(v) for v in x):
+        if not math.isfinite(sum(x)) and not all(math.isfinite(v) for v in x):
             raise FloatingPointError(f"plant state became non-finite at t = {t + dt:.4f} s")
         self._x = x
         sat_e, sat_r, sat_t = at_limits(u, p)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
+from operator import attrgetter
 
 from fmikit.base import MavFmuBase, SampleClock
 from supervisor.algorithm import (
@@ -31,6 +32,7 @@ __all__ = ["WaypointSupervisorSlave"]
 
 _DEFAULTS = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
 _OUTPUT_NAMES = tuple(f.name for f in fields(SupervisorOutputs))
+_OUTPUT_VALUES = attrgetter(*_OUTPUT_NAMES)
 
 
 def _encode(value):
@@ -115,10 +117,10 @@ class WaypointSupervisorSlave(MavFmuBase):
         return SupervisorInputs(gps_north=float(self.gps_north),
                                 gps_east=float(self.gps_east), psi=float(self.psi))
 
-    def _publish(self, t: float) -> None:
-        y = output(t, self._state, self._inputs(), self._params)
-        for name in _OUTPUT_NAMES:
-            setattr(self, name, getattr(y, name))
+    def _publish(self, t: float, u: SupervisorInputs | None = None) -> None:
+        y = output(t, self._state, self._inputs() if u is None else u, self._params)
+        for name, value in zip(_OUTPUT_NAMES, _OUTPUT_VALUES(y), strict=True):
+            setattr(self, name, value)
 
     def _build_params(self) -> SupervisorParams:
         """Parameters from the FMU variables; bad values raise an InputError naming them."""
@@ -146,7 +148,7 @@ class WaypointSupervisorSlave(MavFmuBase):
         u = self._inputs()
         for k in ticks:
             self._state = update(k * self._clock.period, self._state, u, self._params)
-        self._publish(t)
+        self._publish(t, u)
         return True
 
     def snapshot(self) -> dict:
