@@ -72,15 +72,36 @@ def _timed_child(cmd: list[str], cwd: Path) -> tuple[float, float, int, str]:
     return wall, rss_kb / 1024.0, rc, err
 
 
-def bench_missions(scenario: Path, repeats: int) -> dict:
-    fmu = _worker("fmu", scenario, repeats)["runs"]
-    direct = _worker("direct", scenario, repeats)["runs"]
-    prof = _worker("profile", scenario, repeats)["runs"]
-    ticks = fmu[0]["ticks"]
+def bench_missions(scenario: Path, rounds: int, per_round: int = 3,
+                   with_libcosim: bool = True) -> dict:
+    """Rounds of fresh worker processes, interleaved: fmu, direct, profile, libcosim and a
+    machine-speed probe in every round, `per_round` missions each (median per round).
+
+    This VM's speed drifts by up to 1.5x over tens of seconds (the probe shows it), so
+    the ratios are paired: FMU / direct and libcosim / FMU are taken within a round and
+    their median over the rounds is reported; the real-time factor is the median of the
+    rounds' FMU medians.
+    """
+    kinds = ["fmu", "direct", "profile"] + (["libcosim"] if with_libcosim else [])
+    runs = {k: [] for k in kinds}
+    per_round_med = {k: [] for k in kinds}
+    probe, bridge = [], []
+    ticks = None
+    for _ in range(rounds):
+        probe.append(_worker("probe", scenario, 1)["runs"][0]["wall_s"])
+        bridge.append(_worker("bridge", scenario, 1)["runs"][0])
+        for kind in kinds:
+            extra = (ticks,) if kind == "libcosim" else ()
+            rr = _worker(kind, scenario, per_round, *extra)["runs"]
+            runs[kind] += rr
+            per_round_med[kind].append(_median(rr, "wall_s"))
+            if kind == "fmu":
+                ticks = rr[0]["ticks"]
+    fmu, direct, prof = runs["fmu"], runs["direct"], runs["profile"]
     sim = fmu[0]["sim_s"]
     h_macro = sim / ticks
-    fmu_wall = _median(fmu, "wall_s")
-    direct_wall = _median(direct, "wall_s")
+    fmu_wall = statistics.median(per_round_med["fmu"])
+    direct_wall = statistics.median(per_round_med["direct"])
     n = prof[0]["ticks"]
     per = {k: statistics.median(r["profile"][k] for r in prof) / n * 1e6
            for k in ("plant", "controller", "supervisor", "loop")}
@@ -88,36 +109,51 @@ def bench_missions(scenario: Path, repeats: int) -> dict:
     fixed = _median(fmu, "fixed_s")
     fmu_loop_step = (fmu_wall - fixed) / max(1, ticks - 1) * 1e6
     models = per["plant"] + per["controller"] + per["supervisor"]
-    return {"sim_s": sim, "ticks": ticks, "status": fmu[0]["status"], "reason": fmu[0]["reason"],
-            "fmu_wall_s": fmu_wall, "direct_wall_s": direct_wall,
-            "direct_loop_s": _median(direct, "loop_s"),
-            "realtime_factor": sim / fmu_wall, "direct_realtime_factor": sim / direct_wall,
-            "overhead_ratio": fmu_wall / direct_wall,
-            "per_step_us": {"plant": per["plant"], "controller": per["controller"],
-                            "supervisor": per["supervisor"],
-                            # everything per step in the FMU run that is not model code:
-                            # FMI get/set/doStep calls, pythonfmu's C->Python bridge (one
-                            # getattr/setattr per variable), recording, stop checks
-                            # (the fixed load/instantiate cost is reported apart)
-                            "master": fmu_loop_step - models},
-            "fmu_fixed_s": fixed, "fmu_loop_step_us": fmu_loop_step,
-            # steady state, without the fixed cost: what a long mission tends to
-            "realtime_factor_steady": h_macro / (fmu_loop_step * 1e-6),
-            "overhead_ratio_per_step": fmu_loop_step / (per["plant"] + per["controller"]
-                                                        + per["supervisor"] + per["loop"]),
-            "fmu_step_us": fmu_step, "direct_step_us": direct_wall / ticks * 1e6,
-            "direct_loop_own_us": per["loop"],
-            "same_outcome": fmu[0]["reason"] == direct[0]["reason"],
-            "runs": {"fmu": fmu, "direct": direct, "profile": prof}}
-
-
-def bench_libcosim(scenario: Path, repeats: int, ticks: int, ours_wall: float):
-    if importlib.util.find_spec("libcosimpy") is None:
-        return None, "libcosimpy is not installed (pip install libcosimpy)"
-    runs = _worker("libcosim", scenario, repeats, ticks)["runs"]
-    wall = _median(runs, "wall_s")
-    return {"libcosim_wall_s": wall, "libcosim_ratio": wall / ours_wall,
-            "libcosim_step_us": wall / ticks * 1e6, "runs": runs}, None
+    overhead = statistics.median(f / d for f, d in zip(per_round_med["fmu"],
+                                                       per_round_med["direct"], strict=True))
+    # the least the FMI path can add per tick: its calls at the cost of the cheapest call
+    # (no copying, no bookkeeping), paired with the same round's direct loop
+    floor_ratio = statistics.median(
+        1.0 + b["floor_us"] * 1e-6 * ticks / d
+        for b, d in zip(bridge, per_round_med["direct"], strict=True))
+    out = {"sim_s": sim, "ticks": ticks, "status": fmu[0]["status"], "reason": fmu[0]["reason"],
+           "fmu_wall_s": fmu_wall, "direct_wall_s": direct_wall,
+           "direct_loop_s": _median(direct, "loop_s"),
+           "realtime_factor": sim / fmu_wall, "direct_realtime_factor": sim / direct_wall,
+           "realtime_factor_rounds": [sim / w for w in per_round_med["fmu"]],
+           "overhead_ratio": overhead,
+           "per_step_us": {"plant": per["plant"], "controller": per["controller"],
+                           "supervisor": per["supervisor"],
+                           # everything per step in the FMU run that is not model code:
+                           # FMI get/set/doStep calls, pythonfmu's C->Python bridge, the
+                           # FMUs' copy in/out, recording, stop checks (the fixed
+                           # load/instantiate cost is reported apart)
+                           "master": fmu_loop_step - models},
+           "fmu_fixed_s": fixed, "fmu_loop_step_us": fmu_loop_step,
+           # steady state, without the fixed cost: what a long mission tends to
+           "realtime_factor_steady": h_macro / (fmu_loop_step * 1e-6),
+           "overhead_ratio_per_step": fmu_loop_step / (per["plant"] + per["controller"]
+                                                       + per["supervisor"] + per["loop"]),
+           "fmu_step_us": fmu_step, "direct_step_us": direct_wall / ticks * 1e6,
+           "direct_loop_own_us": per["loop"],
+           "same_outcome": fmu[0]["reason"] == direct[0]["reason"],
+           "probe_s": probe, "probe_spread": max(probe) / min(probe),
+           "fmi_calls_per_tick": sum(bridge[0]["calls_per_tick"].values()),
+           "fmi_call_floor_us": statistics.median(
+               statistics.median(b["get1_us"].values()) for b in bridge),
+           "bridge_floor_us": statistics.median(b["floor_us"] for b in bridge),
+           "overhead_ratio_floor": floor_ratio,
+           "rounds": rounds, "per_round": per_round,
+           "runs": {"fmu": fmu, "direct": direct, "profile": prof}}
+    if with_libcosim:
+        lc = per_round_med["libcosim"]
+        out["libcosim"] = {
+            "libcosim_wall_s": statistics.median(lc),
+            "libcosim_ratio": statistics.median(c / f for c, f in zip(
+                lc, per_round_med["fmu"], strict=True)),
+            "libcosim_step_us": statistics.median(lc) / ticks * 1e6,
+            "runs": runs["libcosim"]}
+    return out
 
 
 def bench_design(repeats: int):
@@ -181,7 +217,9 @@ def _verdict(key, value):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__.split(
         "\n")[0])
-    ap.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="rounds of interleaved mission workloads (3 missions each), and "
+                         "runs of the other figures (median)")
     ap.add_argument("--fmus", type=Path, default=ROOT / "fmus")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "bench.json")
     ap.add_argument("--skip-design", action="store_true", help="skip the synthesis rows")
@@ -190,11 +228,12 @@ def main(argv=None) -> int:
     scenario, label = scenario_for_bench(args.fmus.resolve(), args.out.parent / "work")
     print(f"bench: rectangle with {label}; {args.repeat} runs per figure, one core",
           file=sys.stderr)
-    m = bench_missions(scenario, args.repeat)
+    have_lc = importlib.util.find_spec("libcosimpy") is not None
+    m = bench_missions(scenario, args.repeat, with_libcosim=have_lc)
     skipped = {}
-    lc, why = bench_libcosim(scenario, args.repeat, m["ticks"], m["fmu_wall_s"])
-    if why:
-        skipped["libcosim_ratio"] = why
+    lc = m.pop("libcosim", None)
+    if not have_lc:
+        skipped["libcosim_ratio"] = "libcosimpy is not installed (pip install libcosimpy)"
     if args.skip_design:
         ds, why = None, "--skip-design"
     else:
@@ -252,10 +291,12 @@ def format_table(res: dict) -> str:
     rows = [
         ("realtime_factor", "1 mission speed, FMU master (sim s / wall s)", res["realtime_factor"],
          f"{mi['sim_s']:.2f} s simulated in {mi['fmu_wall_s']:.3f} s; steady "
-         f"{mi['realtime_factor_steady']:.0f}"),
+         f"{mi['realtime_factor_steady']:.0f}; rounds "
+         + " ".join(f"{r:.0f}" for r in mi["realtime_factor_rounds"])),
         ("overhead_ratio", "2 FMU master / direct loop", res["overhead_ratio"],
          f"direct {mi['direct_wall_s']:.3f} s, RTF {mi['direct_realtime_factor']:.0f}; "
-         f"per step {mi['overhead_ratio_per_step']:.2f}"),
+         f"floor {mi['overhead_ratio_floor']:.2f} ({mi['fmi_calls_per_tick']} FMI calls/tick "
+         f"x {mi['fmi_call_floor_us']:.2f} us)"),
         ("libcosim_ratio", "4 libcosim / ours", res["libcosim_ratio"],
          f"libcosim {f(lc.get('libcosim_wall_s'), '{:.3f}')} s" if lc else
          res["skipped"].get("libcosim_ratio", "")),
@@ -270,7 +311,9 @@ def format_table(res: dict) -> str:
     ]
     out = [f"mav-igc benchmarks  {res['date']}  {res['machine']}  Python {res['python']}",
            f"rectangle, controller: {res['controller']}; {mi['ticks']} ticks "
-           f"({mi['reason']}); median of {res['repeats']}, one core",
+           f"({mi['reason']}); median of {res['repeats']} interleaved rounds of "
+           f"{mi['per_round']} missions, one core; machine-speed probe spread "
+           f"{mi['probe_spread']:.2f}x over the rounds",
            "",
            f"{'figure':<48} {'value':>10}  {'target':>9}  {'':<7} note"]
     for key, name, val, note in rows:

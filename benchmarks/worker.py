@@ -2,7 +2,10 @@
 KIND SCENARIO REPEATS [TICKS]`); prints one JSON line with every repetition.
 
 KIND: fmu (master.engine through fmpy), direct (master.direct, no FMI), profile (direct
-with per-component timers), libcosim (libcosimpy on the same FMUs and step).
+with per-component timers), libcosim (libcosimpy on the same FMUs and step), probe (a
+fixed pure-Python loop: how fast the machine is right now, to see its drift), bridge (the
+FMI calls the master makes per tick, and the cost of the cheapest one: a getReal of one
+variable, through fmpy's ctypes and pythonfmu's C++-to-Python bridge, per FMU).
 Each repetition is a complete mission: load/instantiate, run, free (fmu, libcosim).
 """
 
@@ -128,6 +131,71 @@ def _libcosim(path, repeats, ticks):
     return out
 
 
+def _probe(repeats):
+    """A fixed interpreter workload (2 million multiply-adds), the machine-speed probe."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        acc = 0
+        for i in range(2_000_000):
+            acc += i * i
+        out.append({"wall_s": time.perf_counter() - t0, "check": acc % 1000})
+    return out
+
+
+def _bridge(path, repeats):
+    """Calls per tick of the engine's plan (one set per connected input type, one doStep,
+    one get per output type, per component, divided by its period in ticks) and the
+    median cost of a one-variable
+    getReal on each FMU [us] (best of `repeats` medians)."""
+    import ctypes
+    import shutil
+    import statistics
+
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    from master.scenario import build_system, load_scenario
+
+    system, _options, interfaces = build_system(load_scenario(path))
+    calls, get1 = {}, {}
+    for c in system.components:
+        itf = interfaces[c.role]
+        in_types = {itf.variables[con.to_var].type for con in system.connections
+                    if con.to_role == c.role}
+        out_types = {v.type for v in itf.variables.values()
+                     if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")}
+        period = c.step_ns // system.tick_ns  # due every `period` ticks
+        calls[c.role] = (len(in_types) + 1 + len(out_types)) / period
+        d = extract(str(itf.path))
+        fmu = FMU2Slave(guid=itf.guid, unzipDirectory=d, modelIdentifier=itf.model_identifier,
+                        instanceName=c.role)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        out = next(v for v in itf.variables.values()
+                   if v.causality == "output" and v.type == "Real")
+        fn = fmu.dll["fmi2GetReal"]
+        fn.argtypes, fn.restype = None, ctypes.c_int
+        comp, vr = ctypes.c_void_p(fmu.component), (ctypes.c_uint * 1)(out.vr)
+        val, n = (ctypes.c_double * 1)(), ctypes.c_size_t(1)
+        meds = []
+        for _ in range(repeats):
+            ts = []
+            for _ in range(2000):
+                t0 = time.perf_counter()
+                fn(comp, vr, n, val)
+                ts.append(time.perf_counter() - t0)
+            meds.append(statistics.median(ts) * 1e6)
+        get1[c.role] = min(meds)
+        fmu.terminate()
+        fmu.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)
+    return [{"calls_per_tick": calls, "get1_us": get1,
+             "floor_us": sum(calls[r] * get1[r] for r in calls)}]
+
+
 def main(argv: list[str]) -> int:
     kind, path, repeats = argv[0], argv[1], int(argv[2])
     core = pin_one_core()
@@ -140,12 +208,19 @@ def main(argv: list[str]) -> int:
         runs = _direct(path, repeats)
     elif kind == "profile":
         runs = _direct(path, repeats, profile=True)
+    elif kind == "probe":
+        runs = _probe(repeats)
+    elif kind == "bridge":
+        runs = _bridge(path, repeats)
     elif kind == "libcosim":
         runs = _libcosim(path, repeats, int(argv[3]))
     else:
         raise SystemExit(f"unknown kind {kind!r}")
-    print(json.dumps({"kind": kind, "core": core, "runs": runs}))
-    return 0
+    print(json.dumps({"kind": kind, "core": core, "runs": runs}), flush=True)
+    # pythonfmu 0.7.0's exit-time use-after-free may abort a process that loaded its
+    # FMUs, after the work is done (docs/interop.md): skip the C exit handlers
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":

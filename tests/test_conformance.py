@@ -89,6 +89,7 @@ OUT = {"runs": [{"names": [...], "rows": [[...], ...], "messages": [...], "error
 import importlib.util
 import json
 import math
+import os
 import shutil
 import sys
 from ctypes import byref
@@ -228,12 +229,16 @@ def main(spec_path, out_path):
             inst.close()
     for f in fmus.values():
         f.close()
-    json.dump({"runs": out, "importable": importable, "executable": sys.executable},
-              open(out_path, "w"))
+    with open(out_path, "w") as fh:
+        json.dump({"runs": out, "importable": importable, "executable": sys.executable}, fh)
 
 
 if __name__ == "__main__":
     main(sys.argv[1], sys.argv[2])
+    # pythonfmu 0.7.0's exit-time use-after-free can abort the process after the work
+    # (docs/interop.md): skip the C exit handlers
+    sys.stdout.flush()
+    os._exit(0)
 '''
 
 _drv: dict = {"__name__": "fmu_driver"}

@@ -214,3 +214,38 @@ def test_tracebacks_from_bytecode_name_the_extracted_source(built_fmus):
     text = next(m[3] for m in host.messages if m[1] == 3)
     frames = [line for line in text.splitlines() if line.strip().startswith("File ")]
     assert frames and any(extracted in f and "toylag/fmu.py" in f for f in frames), text
+
+
+_IMPORT_COUNTING = """
+import importlib, importlib.machinery, json, sys
+from fmpy import extract
+d = str(extract(sys.argv[1]))
+compiled = []
+orig = importlib.machinery.SourceFileLoader.source_to_code
+def counting(self, data, path, *a, **k):
+    compiled.append(str(path))
+    return orig(self, data, path, *a, **k)
+importlib.machinery.SourceFileLoader.source_to_code = counting
+sys.dont_write_bytecode = True
+sys.path.insert(0, d + "/resources")
+vendor = open(d + "/resources/slavemodule.txt").read().strip().removesuffix("_slave")
+mod = importlib.import_module(vendor + ".toylag.fmu")
+print(json.dumps({"compiled": compiled, "cached": mod.__spec__.cached}), flush=True)
+import os
+os._exit(0)
+"""
+
+
+def test_vendored_modules_import_from_the_shipped_bytecode(built_fmus):
+    """Importing the vendored package from a fresh extraction compiles nothing: every
+    module comes from its shipped pyc (a source edit would be compiled, CHECKED_HASH)."""
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _IMPORT_COUNTING, str(built_fmus(TOYLAG))],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert got["cached"] and got["cached"].endswith(".pyc")
+    assert got["compiled"] == [], got["compiled"]

@@ -92,7 +92,7 @@ _HAVE_CC = bool(__import__("shutil").which("cc") or __import__("shutil").which("
 def test_plant_fmu_runs_the_compiled_kernel_it_ships(built_fmus):
     """The build puts the kernel and its sidecar in the vendored plant package; the
     sidecar records the very files inside the FMU, so the FMU loads it without
-    translating, and says so in its log."""
+    translating, and says so in its `compiled_kernel` variable."""
     import hashlib
     import json
     import zipfile
@@ -108,31 +108,29 @@ def test_plant_fmu_runs_the_compiled_kernel_it_ships(built_fmus):
         for name, digest in side["sources"].items():
             assert hashlib.sha256(z.read(f"{plant_dir}/{name}")).hexdigest()[:16] == digest
     with hosted(path) as host:
-        host.instantiate("plant")
-    texts = [m[3] for m in host.messages]
-    assert any("plant integration: compiled kernel" in t and "_native" in t for t in texts), texts
+        fmu = host.instantiate("plant")
+        assert host.integer(fmu, "compiled_kernel") == 1
 
 
 _RUN = """
 import json, sys
 from fmpy import simulate_fmu
-r = simulate_fmu(sys.argv[1], stop_time=3.0, output_interval=0.02,
-                 output=["north", "east", "h", "phi", "theta", "psi", "p", "q", "r", "u", "v",
-                         "w", "gps_north", "airspeed", "alpha", "beta"])
-print(json.dumps([list(map(float, row)) for row in r]))
+names = ["north", "east", "h", "phi", "theta", "psi", "p", "q", "r", "u", "v", "w",
+         "gps_north", "airspeed", "alpha", "beta"]
+r = simulate_fmu(sys.argv[1], stop_time=3.0, output_interval=0.02, output=names,
+                 start_values={"rudder_cmd": 0.25, "elevator_cmd": -0.3})
+print(json.dumps({n: [float(v) for v in r[n]] for n in names}), flush=True)
+import os
+os._exit(0)  # pythonfmu 0.7.0's exit-time use-after-free (docs/interop.md)
 """
 
 
-@pytest.mark.skipif(not _HAVE_CC, reason="no C compiler: the FMU ships no kernel")
-def test_plant_fmu_python_and_compiled_paths_are_bit_identical(built_fmus):
-    """MAV_IGC_KERNEL=python forces the FMU onto its Python stepper: 3 s of the paper's
-    open-loop spiral (trim inputs held) through fmpy give the same doubles either way."""
+def _run_modes(path: str) -> dict:
     import json
     import os
     import subprocess
     import sys
 
-    path = str(built_fmus("MavPlant"))
     out = {}
     for mode in ("python", "c"):
         env = dict(os.environ, MAV_IGC_KERNEL=mode)
@@ -140,6 +138,48 @@ def test_plant_fmu_python_and_compiled_paths_are_bit_identical(built_fmus):
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 0, proc.stderr[-2000:]
         out[mode] = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert len(out["c"]) == 151
+    return out
+
+
+@pytest.mark.skipif(not _HAVE_CC, reason="no C compiler: the FMU ships no kernel")
+def test_plant_fmu_python_and_compiled_paths_are_bit_identical(built_fmus):
+    """MAV_IGC_KERNEL=python forces the FMU onto its Python stepper: 3 s of a rudder and
+    elevator step from the paper's initial conditions through fmpy give the same doubles
+    either way."""
+    out = _run_modes(str(built_fmus("MavPlant")))
+    assert len(out["c"]["phi"]) == 151
     assert out["python"] == out["c"]
-    assert abs(out["c"][-1][3]) > 0.05  # the spiral is under way: a real comparison
+    assert abs(out["c"]["phi"][-1]) > 0.1  # a real manoeuvre, not trim held
+
+
+@pytest.mark.skipif(not _HAVE_CC, reason="no C compiler: the FMU ships no kernel")
+def test_plant_fmu_kernel_is_built_from_the_sources_it_ships(tmp_path, built_fmus):
+    """Build from a source tree whose equations differ from the host's (gravity doubled
+    in u-dot): the FMU's library must be the translation of *those* sources (its digest
+    differs from the host's), and its Python and compiled paths must still agree."""
+    import shutil
+    import zipfile
+
+    from fmikit.build import SRC, FmuSpec, build_fmu
+    from fmikit.buildall import SPECS
+    from plant.kernel import c_source
+
+    root = tmp_path / "src"
+    for pkg in ("plant", "fmikit"):
+        shutil.copytree(SRC / pkg, root / pkg, ignore=shutil.ignore_patterns("__pycache__",
+                                                                             "_native"))
+    dyn = root / "plant" / "dynamics.py"
+    text = dyn.read_text()
+    assert text.count("fx * inv_m - g * st") == 1
+    dyn.write_text(text.replace("fx * inv_m - g * st", "fx * inv_m - 2.0 * g * st"))
+    base = SPECS["MavPlant"]
+    spec = FmuSpec(base.name, base.slave, base.packages, data=base.data, exclude=base.exclude,
+                   source_roots=(root,), native=base.native)
+    path = build_fmu(spec, tmp_path / "out")
+    with zipfile.ZipFile(path) as z:
+        lib = next(n for n in z.namelist() if n.endswith(".so") and "/_native/" in n)
+    assert c_source()[2] not in lib  # not the host's equations
+    out = _run_modes(str(path))
+    assert out["python"] == out["c"]
+    normal = _run_modes(str(built_fmus("MavPlant")))["c"]
+    assert abs(out["c"]["u"][-1] - normal["u"][-1]) > 0.1  # the doubled gravity shows

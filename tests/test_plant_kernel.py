@@ -100,6 +100,22 @@ def test_a_sidecar_for_other_sources_is_not_trusted(tmp_path):
     assert kernel._from_sidecar([tmp_path]) is None
 
 
+@needs_cc
+def test_a_matching_sidecar_loads_without_translating(monkeypatch, tmp_path):
+    """The sidecar path really is taken: with translation made impossible, a library whose
+    sidecar records the running sources still loads (and equals the translated one)."""
+    lib = kernel.compile_kernel(tmp_path)
+    monkeypatch.setenv("MAV_IGC_CACHE", str(tmp_path))
+    monkeypatch.setattr(kernel, "native_dir", lambda: tmp_path / "no_native")
+
+    def no_translation():
+        raise AssertionError("translated although a matching sidecar exists")
+
+    monkeypatch.setattr(kernel, "c_source", no_translation)
+    found = kernel.load(allow_compile=False)
+    assert found is not None and found[1] == lib
+
+
 def test_mode_switch(monkeypatch, tmp_path):
     monkeypatch.setenv("MAV_IGC_KERNEL", "python")
     assert kernel.load() is None
@@ -127,6 +143,9 @@ def test_no_compiler_is_a_clear_error(tmp_path):
     ("y = x ** 2", "the operator Pow"),
     ("y = abs(x)", "a call of 'abs'"),
     ("y = z", "the name 'z'"),
+    ("y = x or 3.0", "and/or as a value"),  # Python: x if truthy; C: 0 or 1
+    ("y = not x", "the unary operator Not as a value"),
+    ("y = 1.0 if x else 2.0", "the condition Name"),
 ])
 def test_translator_names_what_it_cannot_translate(body, what):
     src = "def f(x):\n" + textwrap.indent(body, "    ") + "\n    return (x, x)\n"
@@ -137,6 +156,28 @@ def test_translator_names_what_it_cannot_translate(body, what):
 
     tr = kernel._Translator(f, {}, {})
     with pytest.raises(kernel.KernelError, match=what.replace("(", r"\(")):
+        tr.translate(tree, {}, set())
+
+
+def test_integer_literals_become_doubles():
+    """Python's 1 / 2 is 0.5; C's would be 0: every literal is emitted as a double."""
+    tree = ast.parse("def f(x):\n    y = 1 / 2 * x\n    return (y, y)\n").body[0]
+
+    def f(x):
+        return (x, x)
+
+    text = kernel._Translator(f, {}, {}).translate(tree, {}, set())
+    assert "(1.0 / 2.0)" in text
+
+
+def test_translation_errors_name_the_file_line():
+    tree = ast.parse("def f(x):\n    y = x ** 2\n    return (y, y)\n").body[0]
+
+    def f(x):
+        return (x, x)
+
+    tr = kernel._Translator(f, {}, {})
+    with pytest.raises(kernel.KernelError, match=r"in f\(\) \(dynamics.py:2\)"):
         tr.translate(tree, {}, set())
 
 

@@ -37,6 +37,9 @@ RUN = textwrap.dedent("""
         print(json.dumps({"ok": True, "res": out}))
     except Exception as exc:
         print(json.dumps({"ok": False, "error": str(exc), "logs": logs}))
+    sys.stdout.flush()
+    import os
+    os._exit(0)  # pythonfmu 0.7.0's exit-time use-after-free (docs/interop.md)
 """)
 
 

@@ -79,10 +79,11 @@ class FmuSpec:
             written to `resources/requirements.txt` (the file `pythonfmu deploy` reads),
             so what the embedding interpreter needs is machine-readable.
         native: (folder, "module:function") pairs: compiled parts built at build time
-            for this platform. `function(dest)` (imported from the host's source tree)
-            writes into `folder` (relative to the vendor root, e.g. "plant/_native"). A
-            failure (no C compiler, say) is a warning: the FMU still works, slower, on the
-            pure-Python path its code falls back to.
+            for this platform. `function(dest)` (imported from the vendored copy, i.e.
+            the sources that go into the FMU) writes into `folder` (relative to the
+            vendor root, e.g. "plant/_native"). A failure (no C compiler, say) is a
+            warning: the FMU still works, slower, on the pure-Python path it falls
+            back to.
     """
 
     name: str
@@ -276,14 +277,17 @@ def _stage(spec: FmuSpec, files: Mapping[str, Path], stage: Path, vendor: str) -
     return script
 
 
-def _build_native(spec: FmuSpec, root: Path) -> None:
-    """Run the spec's native build hooks into the staged vendor tree (warn on failure)."""
+def _build_native(spec: FmuSpec, root: Path, vendor: str) -> None:
+    """Run the spec's native build hooks into the staged vendor tree (warn on failure).
+
+    The hook is imported from the *vendored* copy (`<vendor>.<module>`), so it compiles
+    the sources that go into the FMU, not whatever the build process imported."""
     import importlib
 
     for folder, hook in spec.native:
         module, _, fn = hook.partition(":")
         try:
-            path = getattr(importlib.import_module(module), fn)(root / folder)
+            path = getattr(importlib.import_module(f"{vendor}.{module}"), fn)(root / folder)
         except Exception as exc:  # the FMU falls back to its Python path
             log.warning("FMU %s: native part %s not built (%s); the FMU will use its "
                         "pure-Python path", spec.name, hook, exc)
@@ -357,6 +361,7 @@ def _add_bytecode(fmu: Path) -> None:
             src.write_bytes(z.read(name))
             out = py_compile.compile(
                 str(src), cfile=str(Path(tmp) / "m.pyc"), dfile=name, doraise=True,
+                optimize=0,  # the plain .pyc name: never assert-stripped code, even under -O
                 invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
             z.write(out, arcname=arc)
 
@@ -379,12 +384,12 @@ def build_fmu(spec: FmuSpec, out_dir: str | Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="fmikit_") as tmp:
         stage = Path(tmp)
         script = _stage(spec, files, stage, vendor)
-        _build_native(spec, stage / vendor)
         reqs = stage / "requirements.txt"
         reqs.write_text("".join(f"{r}\n" for r in spec.requirements), encoding="utf-8")
         sys.path.insert(0, str(stage))
         try:
             _check_slave(spec, vendor)
+            _build_native(spec, stage / vendor, vendor)
             fmu = FmuBuilder.build_FMU(script, dest=out_dir / f"{spec.name}.fmu",
                                        project_files=[stage / vendor, reqs],
                                        **dict(spec.options))

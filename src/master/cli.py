@@ -79,13 +79,16 @@ def main(argv: list[str] | None = None) -> int:
 def console_main() -> None:
     """The `mav-igc` executable: `main`, then exit with its code.
 
-    After an FMU reported fmi2Fatal, pythonfmu 0.7.0's exit-time destructor reads freed
-    memory (a segfault, exit 139, instead of our exit code), so the process then ends with
-    os._exit after flushing. In-process callers (tests) use `main` and never reach this.
+    Once a pythonfmu FMU was loaded, the process ends with os._exit after flushing:
+    pythonfmu 0.7.0's exit-time finalizer reads memory a static destructor freed just
+    before. Whether that aborts depends on the heap ("corrupted double-linked list",
+    SIGABRT, or a segfault after an fmi2Fatal) and would replace our exit code after all
+    results were written: measured with fmpy.simulate_fmu on MavPlant.fmu, 7 of 30 runs
+    aborted, 0 of 30 with os._exit (docs/interop.md). Nothing of ours needs the C exit
+    handlers. In-process callers (tests) use `main` and never reach this.
     """
     code = main()
-    engine = sys.modules.get("master.engine")
-    if engine is not None and engine.FATAL_SEEN:
+    if sys.modules.get("master.engine") is not None or sys.modules.get("pythonfmu"):
         import os
 
         logging.shutdown()

@@ -88,6 +88,10 @@ class MavPlantSlave(MavFmuBase):
         self.add_real("gps_period", "parameter", "s", "GPS sample period", start=1.0)
         self.add_real("substep", "parameter", "s", "RK4 integration substep (at most)",
                       start=0.005)
+        self.add_integer("compiled_kernel", "calculatedParameter",
+                         "1: the compiled RK4 kernel shipped in the FMU runs; 0: the "
+                         "Python stepper (no kernel for this platform; same results)",
+                         start=0)
         self.add_string("param_file", "parameter",
                         "plant data file; empty: the packaged mav150.toml", start="")
         self._params = None
@@ -113,9 +117,10 @@ class MavPlantSlave(MavFmuBase):
                 raise InputError(f"parameter '{name}' must be a positive number of s, "
                                  f"got {value!r}")
         self._x = x
-        lib = uses_kernel(self._params, allow_compile=False)
-        self.log(f"plant integration: {'compiled kernel ' + lib if lib else 'Python stepper'}",
-                 )
+        # which RK4 runs (same results either way); a variable, not a log message: pythonfmu
+        # 0.7.0 corrupts its heap at exit when a message is queued while the host has
+        # logging off (measured: 4 of 20 fmpy.simulate_fmu runs aborted)
+        self.compiled_kernel = int(uses_kernel(self._params, allow_compile=False) is not None)
         self._gps_k = 1  # next GPS instant is gps_k * gps_period after t0
         self.gps_north, self.gps_east = x[S.NORTH], x[S.EAST]
         self.sat_time_elevator = self.sat_time_rudder = self.sat_time_thrust = 0.0

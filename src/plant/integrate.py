@@ -73,8 +73,13 @@ def advance(x, u, h: float, n: int, p: PlantParams, allow_compile: bool = True) 
         return k.advance(x, (de, dr, th, u[3], u[4], u[5]), h, n)
     step = _stepper(p)
     x = list(x)
-    for _ in range(n):
-        x = step(x, u, h)
+    try:
+        for _ in range(n):
+            x = step(x, u, h)
+    except (ValueError, ZeroDivisionError, OverflowError):
+        # a state gone non-finite: math raises (cos(inf), x / 0) where C gives inf/NaN;
+        # return NaN like the kernel so every caller reports "became non-finite" the same
+        return [math.nan] * len(x)
     return x
 
 

@@ -35,7 +35,6 @@ import ast
 import ctypes
 import functools
 import hashlib
-import inspect
 import json
 import logging
 import math
@@ -45,7 +44,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import textwrap
 from pathlib import Path
 
 from plant import dynamics
@@ -81,11 +79,15 @@ class _Translator:
         self.locals: list[str] = []
         self.tmp = 0
         self.n_out = 0
+        self.filename, self.line0 = "dynamics.py", 0  # where the parsed text starts
 
     # names
     def _err(self, node, what: str) -> KernelError:
+        line = getattr(node, "lineno", None)
+        where = (f"{self.filename}:{line + self.line0}" if line is not None
+                 else self.filename)
         return KernelError(f"plant.kernel: cannot translate {what} in {self.name}() "
-                           f"(line {getattr(node, 'lineno', '?')} of Compiled.__init__)")
+                           f"({where})")
 
     def _local(self, name: str) -> str:
         if name not in self.locals:
@@ -106,7 +108,7 @@ class _Translator:
             v = node.value
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise self._err(node, f"the constant {v!r}")
-            return repr(float(v)) if isinstance(v, float) else str(v)
+            return repr(float(v))  # every literal a double: C would do 1 / 2 in integers
         if isinstance(node, ast.Name):
             return self._name(node)
         if isinstance(node, ast.BinOp):
@@ -118,12 +120,10 @@ class _Translator:
         if isinstance(node, ast.UnaryOp):
             if isinstance(node.op, ast.USub):
                 return f"(-{self.expr(node.operand)})"
-            if isinstance(node.op, ast.Not):
-                return f"(!{self.expr(node.operand)})"
-            raise self._err(node, f"the unary operator {type(node.op).__name__}")
+            raise self._err(node, f"the unary operator {type(node.op).__name__} as a value")
         if isinstance(node, ast.BoolOp):
-            op = " && " if isinstance(node.op, ast.And) else " || "
-            return "(" + op.join(self.expr(v) for v in node.values) + ")"
+            # Python's `x or y` is a value (x if truthy), C's || is 0 or 1: only in tests
+            raise self._err(node, "and/or as a value (allowed in if / conditional tests only)")
         if isinstance(node, ast.Compare):
             ops = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==",
                    ast.NotEq: "!="}
@@ -136,11 +136,23 @@ class _Translator:
                 left = right
             return "(" + " && ".join(parts) + ")"
         if isinstance(node, ast.IfExp):
-            return (f"({self.expr(node.test)} ? {self.expr(node.body)} : "
+            return (f"({self.test(node.test)} ? {self.expr(node.body)} : "
                     f"{self.expr(node.orelse)})")
         if isinstance(node, ast.Call):
             return self._call(node)
         raise self._err(node, f"the expression {type(node).__name__}")
+
+    def test(self, node) -> str:
+        """A condition (if, conditional expression): and/or/not allowed, as C's."""
+        if isinstance(node, ast.BoolOp):
+            op = " && " if isinstance(node.op, ast.And) else " || "
+            return "(" + op.join(self.test(v) for v in node.values) + ")"
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+            return f"(!{self.test(node.operand)})"
+        if isinstance(node, ast.Compare):
+            return self.expr(node)
+        raise self._err(node, f"the condition {type(node).__name__} (only comparisons, "
+                              "and/or/not of comparisons)")
 
     def _call(self, node: ast.Call, out: str = "0") -> str:
         if not isinstance(node.func, ast.Name) or node.keywords:
@@ -167,7 +179,7 @@ class _Translator:
         if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
             return []  # docstring
         if isinstance(node, ast.If):
-            lines = [f"{ind}if ({self.expr(node.test)}) {{"]
+            lines = [f"{ind}if ({self.test(node.test)}) {{"]
             lines += self.stmts(node.body, ind + "    ")
             if node.orelse:
                 lines.append(f"{ind}}} else {{")
@@ -252,15 +264,39 @@ class _Translator:
         return "\n".join(head + body + ["}"])
 
 
-def _function_trees() -> dict[str, ast.FunctionDef]:
-    src = textwrap.dedent(inspect.getsource(dynamics.Compiled.__init__))
-    tree = ast.parse(src)
-    found = {n.name: n for n in ast.walk(tree)
+_SOURCES = ("dynamics.py", "kernel.py", "state.py")  # what the C text is generated from
+
+
+def _read_sources(folder: Path) -> dict[str, bytes]:
+    return {n: (folder / n).read_bytes() for n in _SOURCES}
+
+
+def _hashes(sources: dict[str, bytes]) -> dict[str, str]:
+    return {n: hashlib.sha256(b).hexdigest()[:16] for n, b in sources.items()}
+
+
+# The bytes of the sources as this process imported them (dynamics and state are imported
+# above, this module is being imported now): the translation parses these bytes and the
+# sidecar records their hashes, so an edit on disk after import is never vouched for.
+_IMPORTED = _read_sources(Path(__file__).resolve().parent)
+
+
+def _function_trees() -> tuple[dict[str, ast.FunctionDef], int]:
+    """The nested functions of Compiled.__init__, parsed from the imported dynamics.py
+    bytes; and the line offset of that text (0: the whole file is parsed)."""
+    tree = ast.parse(_IMPORTED["dynamics.py"].decode("utf-8"))
+    cls = next((n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "Compiled"),
+               None)
+    init = cls and next((n for n in cls.body if isinstance(n, ast.FunctionDef)
+                         and n.name == "__init__"), None)
+    if init is None:
+        raise KernelError("plant.kernel: dynamics.py has no class Compiled with __init__")
+    found = {n.name: n for n in ast.walk(init)
              if isinstance(n, ast.FunctionDef) and n.name in _FUNCTIONS}
     missing = set(_FUNCTIONS) - set(found)
     if missing:
         raise KernelError(f"plant.kernel: Compiled.__init__ has no function(s) {sorted(missing)}")
-    return found
+    return found, 0
 
 
 def _closures(c: dynamics.Compiled) -> dict[str, object]:
@@ -291,10 +327,11 @@ def _plan(c: dynamics.Compiled):
     consts = sorted(k for k, v in values.items()
                     if isinstance(v, (int, float)) and not isinstance(v, bool))
     index = {k: i for i, k in enumerate(consts)}
-    trees = _function_trees()
+    trees, line0 = _function_trees()
     parts, tuple_fns, scalar_fns = [], {}, set()
     for name in _FUNCTIONS:
         tr = _Translator(fns[name], index, tuple_fns)
+        tr.line0 = line0
         text = tr.translate(trees[name], math_names, scalar_fns)
         if tr.n_out:
             tuple_fns[name] = tr.n_out
@@ -371,21 +408,20 @@ def _cache_dir() -> Path:
     return Path(base) / "mav-igc"
 
 
-_SOURCES = ("dynamics.py", "kernel.py", "state.py")  # what the C text is generated from
-
-
 def source_hashes(folder: str | Path | None = None) -> dict[str, str]:
-    """SHA-256 (16 hex) of the files the kernel is generated from, in `folder` (default:
-    this package's folder)."""
-    folder = Path(folder) if folder is not None else Path(__file__).resolve().parent
-    return {n: hashlib.sha256((folder / n).read_bytes()).hexdigest()[:16] for n in _SOURCES}
+    """SHA-256 (16 hex) of the files the kernel is generated from: as this process
+    imported them (default), or as they are now in `folder`."""
+    return _hashes(_IMPORTED if folder is None else _read_sources(Path(folder)))
 
 
-def compile_kernel(dest: str | Path, cc: str | None = None,
-                   sources: dict[str, str] | None = None) -> Path:
+def _compiler() -> str | None:
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+
+
+def compile_kernel(dest: str | Path, cc: str | None = None) -> Path:
     """Compile the kernel into folder `dest` (with its JSON sidecar); return the library.
 
-    `sources`: the source hashes to record (default: this package's files).
+    The sidecar records the hashes of the source bytes that were translated.
     Raises KernelError with the compiler's message when there is no C compiler or the
     compile fails. Written to a temporary name and renamed, so concurrent builds are safe.
     """
@@ -393,7 +429,7 @@ def compile_kernel(dest: str | Path, cc: str | None = None,
     dest = Path(dest)
     target = dest / library_name(digest)
     if not target.is_file():
-        cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+        cc = cc or _compiler()
         if not cc:
             raise KernelError("plant.kernel: no C compiler (cc/gcc, or $CC) to build the kernel")
         dest.mkdir(parents=True, exist_ok=True)
@@ -413,16 +449,22 @@ def compile_kernel(dest: str | Path, cc: str | None = None,
                                   f"{msg[0] if msg else 'no message'}")
             _replace(target, out.read_bytes())
     sidecar = {"library": target.name, "digest": digest, "consts": consts,
-               "sources": sources if sources is not None else source_hashes()}
+               "sources": source_hashes()}
     _replace(target.with_suffix(".json"), json.dumps(sidecar, indent=1).encode())
     return target
 
 
 def build_native(dest: str | Path) -> Path:
-    """FMU build hook: the kernel into `dest` (`<vendored plant>/_native`), its sidecar
-    recording the vendored files beside `dest`, which are the ones the FMU will run."""
+    """FMU build hook, called on the *vendored* copy of this module (fmikit.build): the
+    kernel of the vendored sources into `dest` (`<vendored plant>/_native`). Refuses when
+    `dest` is not beside this module's own sources, so a sidecar can only vouch for the
+    code the library was translated from."""
     dest = Path(dest)
-    return compile_kernel(dest, sources=source_hashes(dest.parent))
+    here = Path(__file__).resolve().parent
+    if dest.resolve().parent != here or source_hashes(here) != source_hashes():
+        raise KernelError(f"plant.kernel.build_native: {dest} is not the _native folder of "
+                          f"the sources this module was imported from ({here})")
+    return compile_kernel(dest)
 
 
 def _replace(target: Path, data: bytes) -> None:
@@ -472,6 +514,8 @@ class Kernel:
 
 def _open(path: Path, consts: list[str], digest: str) -> ctypes.CDLL:
     """Load `path` and check it is the library of `digest` with len(consts) constants."""
+    # ctypes releases the GIL during the call and a Kernel's buffers belong to one
+    # parameter object: do not step one parameter object from two threads at once
     lib = ctypes.CDLL(str(path))
     lib.mav_kernel_digest.restype = ctypes.c_char_p
     if lib.mav_kernel_nconst() != len(consts):
@@ -505,12 +549,15 @@ def load(allow_compile: bool = True) -> tuple[ctypes.CDLL, Path, list[str]] | No
         if path is None and allow_compile:
             path = compile_kernel(_cache_dir())
         if path is None:
-            raise KernelError(f"plant.kernel: no library {name} in {native_dir()}")
+            raise KernelError(f"plant.kernel: no library {name} in {native_dir()} or "
+                              f"{_cache_dir()} (and compiling is not allowed here)")
         return _open(path, consts, digest), path, consts
     except (KernelError, OSError) as exc:
         if mode == "c":
-            raise KernelError(str(exc)) from None
-        log.info("plant.kernel: using the Python stepper (%s)", exc)
+            raise KernelError(f"{exc} (MAV_IGC_KERNEL=c requires the compiled kernel)") from None
+        # a host with a compiler expects the kernel: say so loudly; elsewhere it is normal
+        level = logging.WARNING if allow_compile and _compiler() else logging.INFO
+        log.log(level, "plant.kernel: using the Python stepper, about 15 x slower (%s)", exc)
         return None
 
 
@@ -519,13 +566,17 @@ _LOADED: dict[bool, object] = {}
 
 def kernel_for(p: PlantParams, allow_compile: bool = True) -> Kernel | None:
     """The compiled stepper for `p` (cached on the frozen parameter object), or None."""
+    cache = p.__dict__.get("_kernel")
+    if cache is None:
+        cache = {}
+        object.__setattr__(p, "_kernel", cache)  # a cache, not a parameter
     try:
-        return p.__dict__["_kernel"]
+        return cache[allow_compile]
     except KeyError:
         pass
     if allow_compile not in _LOADED:
         _LOADED[allow_compile] = load(allow_compile)
     found = _LOADED[allow_compile]
     k = None if found is None else Kernel(found[0], found[1], found[2], dynamics.compiled(p))
-    object.__setattr__(p, "_kernel", k)  # a cache, not a parameter
+    cache[allow_compile] = k
     return k
