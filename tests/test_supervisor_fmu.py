@@ -76,13 +76,13 @@ def test_outputs_equal_pure_functions():
     p = SupervisorParams(waypoints=WAYPOINTS)
     u0 = SupervisorInputs(0.0, 0.0, 0.0)
     state = initial_state(p, u0)
-    assert read(slave) == pytest.approx(vars(output(0.0, state, u0, p)))
+    assert read(slave) == pytest.approx(output(0.0, state, u0, p)._asdict())
     for k in range(600):
         set_inputs(slave, k)
         u = SupervisorInputs(*trajectory(k))
         assert slave.do_step(0.02 * k, 0.02)
         state = update(0.02 * k, state, u, p)
-        assert read(slave) == vars(output(0.02 * k, state, u, p))
+        assert read(slave) == output(0.02 * k, state, u, p)._asdict()
     assert slave.n_reached >= 1  # the made-up path reaches the first waypoint
 
 

@@ -46,7 +46,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 from enum import IntEnum
-from typing import Any
+from typing import Any, NamedTuple
 
 from supervisor.params import SupervisorParams, Waypoint
 
@@ -83,9 +83,9 @@ class Event(IntEnum):
     MISSED = 3
 
 
-@dataclass(frozen=True)
-class Geometry:
-    """Guidance geometry of section III for one waypoint.
+class Geometry(NamedTuple):
+    """Guidance geometry of section III for one waypoint (immutable; a NamedTuple, as
+    the inputs and outputs: built every sample, 3x cheaper than a frozen dataclass).
 
     sigma:         LOS angle from the east (Y') axis towards north [rad], eq. (sigma1).
     rho:           LOS angle relative to the velocity, (-pi, pi], >0 = waypoint right [rad].
@@ -99,8 +99,7 @@ class Geometry:
     miss_distance: float
 
 
-@dataclass(frozen=True)
-class SupervisorInputs:
+class SupervisorInputs(NamedTuple):
     """Inputs of Algorithm I.
 
     gps_north, gps_east: position fix in NED [m] (held between GPS fixes by the plant).
@@ -156,8 +155,7 @@ class SupervisorState:
         return cls(**data)
 
 
-@dataclass(frozen=True)
-class SupervisorOutputs:
+class SupervisorOutputs(NamedTuple):
     """Outputs of the supervisor; the names are the FMU variable contract.
 
     miss_distance [m], rho [rad], range [m]: geometry for the current waypoint.

@@ -14,8 +14,6 @@ Gauss-Seidel order (supervisor, controller, plant) hands to the controller at t_
 from __future__ import annotations
 
 import math
-from dataclasses import fields
-from operator import attrgetter
 
 from fmikit.base import MavFmuBase, SampleClock
 from supervisor.algorithm import (
@@ -31,8 +29,7 @@ from supervisor.params import DEFAULT_WAYPOINTS, SupervisorParams, parse_waypoin
 __all__ = ["WaypointSupervisorSlave"]
 
 _DEFAULTS = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
-_OUTPUT_NAMES = tuple(f.name for f in fields(SupervisorOutputs))
-_OUTPUT_VALUES = attrgetter(*_OUTPUT_NAMES)
+_OUTPUT_NAMES = SupervisorOutputs._fields
 
 
 def _encode(value):
@@ -119,7 +116,7 @@ class WaypointSupervisorSlave(MavFmuBase):
 
     def _publish(self, t: float, u: SupervisorInputs | None = None) -> None:
         y = output(t, self._state, self._inputs() if u is None else u, self._params)
-        for name, value in zip(_OUTPUT_NAMES, _OUTPUT_VALUES(y), strict=True):
+        for name, value in zip(_OUTPUT_NAMES, y, strict=True):
             setattr(self, name, value)
 
     def _build_params(self) -> SupervisorParams:
