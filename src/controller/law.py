@@ -45,6 +45,9 @@ class LawInput(IntEnum):
     H_REF = 9  # m
 
 
+_MODE, _PHI_REF, _H_REF = int(LawInput.MODE), int(LawInput.PHI_REF), int(LawInput.H_REF)
+
+
 class ModeError(InputError):
     """The supervisor's mode input is neither IGC nor roll-hold."""
 
@@ -70,19 +73,20 @@ def command(u, params: LawParams) -> np.ndarray:
     dphi_r) with dphi_r = phi_ref - phi_trim, so phi = phi_ref is an equilibrium of the
     linear loop (the SOF alone has no integral action on phi)."""
     u = np.asarray(u, dtype=float)
-    mode = float(u[LawInput.MODE])
+    mode = float(u[_MODE])
     if mode != Mode.IGC and mode != Mode.ROLL_HOLD:
         raise ModeError(f"input 'mode' must be 0 (IGC) or 1 (roll-hold), got {mode:g}")
     roll = mode == Mode.ROLL_HOLD
     g = params.rollhold if roll else params.igc
-    y = u[:7].copy()
+    y = u[:7]  # a view: never written below (dy and cmd are new arrays)
     dy = y - g.y_trim
-    dy[2] = y[2] - u[LawInput.H_REF]  # altitude error about the reference (trim h unused)
-    cmd = g.u_trim.copy()
+    h_err = y[2] - u[_H_REF]  # altitude error about the reference (trim h unused)
+    dy[2] = h_err
+    cmd = g.u_trim
     if roll:
-        dphi = u[LawInput.PHI_REF] - g.y_trim[5]
+        dphi = u[_PHI_REF] - g.y_trim[5]
         dy = dy - g.ff_y * dphi
-        dy[2] = y[2] - u[LawInput.H_REF]
+        dy[2] = h_err
         dy[6] = 0.0
         cmd = cmd + g.ff_u * dphi
     cmd = cmd + g.F @ dy
