@@ -226,7 +226,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
     scenario, label = scenario_for_bench(args.fmus.resolve(), args.out.parent / "work")
-    print(f"bench: rectangle with {label}; {args.repeat} runs per figure, one core",
+    print(f"bench: rectangle with {label}; {args.repeat} interleaved rounds, one core",
           file=sys.stderr)
     have_lc = importlib.util.find_spec("libcosimpy") is not None
     m = bench_missions(scenario, args.repeat, with_libcosim=have_lc)

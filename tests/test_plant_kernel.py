@@ -49,11 +49,23 @@ def _random_cases(n: int, seed: int = 7):
         yield x, u
 
 
+def _edge_cases():
+    """Branches random states never reach: zero airspeed (alpha = beta = 0, no prop
+    wash), pure sideslip (v/Va = 1 exactly: the asin clamp), zero thrust (rotor off)."""
+    for vel, thrust in (((0.0, 0.0, 0.0), 0.2), ((0.0, 5.0, 0.0), 0.2),
+                        ((0.0, -5.0, 0.0), 0.0), ((8.0, 0.0, 1.8), 0.0)):
+        x = [0.0] * N_STATES
+        x[S.U], x[S.V], x[S.W] = vel
+        x[S.THETA], x[S.H] = 0.2, 20.0
+        yield x, [-0.25, 0.12, thrust, 0.0, 0.0, 0.0]
+
+
 @needs_cc
 def test_kernel_is_bit_identical_to_the_python_stepper():
     k = kernel.kernel_for(P)
     assert k is not None, "a C compiler is present but no kernel was loaded"
-    for case, (x, u) in enumerate(_random_cases(400)):
+    cases = [*_edge_cases(), *_random_cases(400)]
+    for case, (x, u) in enumerate(cases):
         want = list(x)
         for _ in range(4):
             want = python_step(want, u, 0.005, P)
