@@ -87,13 +87,24 @@ def console_main() -> None:
     aborted, 0 of 30 with os._exit (docs/interop.md). Nothing of ours needs the C exit
     handlers. In-process callers (tests) use `main` and never reach this.
     """
-    code = main()
+    try:
+        code = main()
+    except SystemExit as exc:  # argparse: --help (0), a usage error (2)
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except BaseException:  # a bug: show it, then exit like any failure
+        import traceback
+
+        traceback.print_exc()
+        code = 1
     if sys.modules.get("master.engine") is not None or sys.modules.get("pythonfmu"):
         import os
 
         logging.shutdown()
-        sys.stdout.flush()
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                pass  # a closed pipe (`| head`): nothing more to deliver
         os._exit(code)
     sys.exit(code)
 

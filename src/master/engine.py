@@ -52,11 +52,6 @@ from master.system import NS_PER_S, Interface, System, check_connections, read_i
 
 __all__ = ["Threshold", "RunOptions", "RunResult", "run_system", "prepare"]
 
-#: True once any FMU reported fmi2Fatal in this process. pythonfmu 0.7.0 reads freed memory
-#: in its exit-time destructor after a Fatal (a segfault at interpreter exit, seen with
-#: valgrind); the CLI then ends the process with os._exit after flushing (master.cli).
-FATAL_SEEN = False
-
 log = logging.getLogger(__name__)
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
@@ -244,9 +239,6 @@ def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
         st = int(status)
-        if st >= 4:  # fmi2Fatal: pythonfmu 0.7.0 then crashes at interpreter exit
-            global FATAL_SEEN
-            FATAL_SEEN = True
         m = FmuMessage(target.role, st, cat, text.strip())
         target.messages.append(m)
         sink.append(m)
@@ -402,7 +394,7 @@ def run_system(system: System, options: RunOptions,
         rows_r[0] = rbuf
         rows_i[0] = ibuf
 
-        # ---- stop conditions compiled to (buffer, index, op, value, hold_ticks)
+        # ---- stop conditions compiled to (threshold, buffer, index, hold_ticks, op, value)
         checks = _compile_stops(options.stop, real_idx, int_idx, rbuf_c, ibuf_c, tick_ns)
         held = [0] * len(checks)
         hit = _check_stops(checks, held)
