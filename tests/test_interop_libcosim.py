@@ -217,9 +217,13 @@ def test_same_scheme_libcosim_equals_our_master(built_fmus, libcosim):
 
 def test_libcosim_passes_dt_as_a_difference_of_rounded_times(built_fmus, libcosim):
     """On the 0.02 s grid, libcosim's dt = double(t_{k+1}) - double(t_k) differs from 0.02 in
-    the last bits. A reference loop on fmpy with exactly that dt matches libcosim to 1e-9;
-    our master (exact 0.02) differs only by that rounding, amplified by the open-loop
-    dynamics: bounded here by 1e-8 on every output over 10 s (measured 2e-10)."""
+    the last bits. A reference loop on fmpy with exactly that dt matches libcosim to 1e-9
+    over all 10 s; our master (exact 0.02) differs only by that rounding, amplified by the
+    open-loop dynamics: bounded by 1e-8 on every output while the attitude stays clear of
+    the 3-2-1 Euler singularity (|theta| < 80 deg). The open-loop plant tumbles; near
+    theta = 90 deg the Euler rates divide by cos(theta) and any round-off difference
+    grows without bound (measured: 1e-9 -> 1e-2 in one tick at 0.002 rad from it), so
+    past that point the two runs are not comparable to round-off by any master."""
     plant, sup = built_fmus("MavPlant"), built_fmus("WaypointSupervisor")
     starts = {"plant": dict(PLANT_START), "supervisor": {"waypoints": "60.0,20.0;120.0,60.0"}}
     n = 500
@@ -238,10 +242,14 @@ def test_libcosim_passes_dt_as_a_difference_of_rounded_times(built_fmus, libcosi
                        ("supervisor", sup, starts["supervisor"], 0.02)],
                       CHAIN_CONNECTIONS, ("supervisor", "plant"), n * 0.02)
     mine = np.column_stack([ours.signal(c)[1:] for c in cols])
-    diffs = max_diffs(cols, mine, np.array(lc["rows"]))
+    theta = np.abs(ours.signal("plant.theta")[1:])
+    clear = int(np.argmax(theta >= np.deg2rad(80.0))) if (theta >= np.deg2rad(80.0)).any() \
+        else len(theta)
+    assert clear >= 150, f"only {clear} ticks before the Euler singularity: not a test"
+    diffs = max_diffs(cols, mine[:clear], np.array(lc["rows"])[:clear])
     name, value = worst(diffs)
-    assert value <= 1e-8, f"{name}: {value:g}"
-    print("dt-rounding differences (ours vs libcosim, 10 s open loop):",
+    assert value <= 1e-8, f"{name}: {value:g} (first {clear} ticks)"
+    print(f"dt-rounding differences (ours vs libcosim, first {clear} ticks open loop):",
           {k: f"{v:.2e}" for k, v in diffs.items() if v})
 
 

@@ -171,7 +171,7 @@ class Compiled:
             return (qs * (-cd * ca * cb + cl * sa) + thrust * ct_y,
                     qs * (-cd * sbeta + cy) + thrust * st_y,
                     qs * (-cd * sa * cb - cl * ca),
-                    qs * b * cl_roll - sense * q_prop,
+                    qs * b * cl_roll - sense * q_prop - tz * thrust * st_y,
                     qs * c * cm + tz * thrust * ct_y,
                     qs * b * cn + px * thrust * st_y,
                     _TWO_PI * n)
