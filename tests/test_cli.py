@@ -85,3 +85,41 @@ def test_bad_output_or_design_input_is_one_line_exit_2(argv):
                        text=True, cwd=root, timeout=120)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
+
+
+def test_design_that_finds_no_gain_is_one_line_exit_1_and_writes_nothing(
+        tmp_path, capsys, monkeypatch):
+    """A synthesis failure (seed 9 on the current plant: 'the GA found no stabilising
+    gain') is not a traceback: one line, exit 1, no gain file."""
+    from controller import designer
+    from controller.synthesis import DesignError
+
+    def fail(*a, **k):
+        raise DesignError("the GA found no stabilising gain")
+
+    monkeypatch.setattr(designer, "design_igc", fail)
+    out = tmp_path / "g" / "igc_gain.json"
+    assert main(["design", "--seed", "9", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "seed 9" in err[0] and "no stabilising gain" in err[0], err
+    assert not out.exists() and not (out.parent.exists() and any(out.parent.iterdir()))
+
+
+def test_a_designed_gain_its_loader_rejects_is_not_written(tmp_path):
+    """Seed 4 once wrote a gain file whose own loader refused it (spectral radius
+    1.000000): the design now writes only what the loader accepts."""
+    import numpy as np
+
+    from controller.cli import _save_checked
+    from controller.gains import default_gain_path
+    from controller.synthesis import DesignError
+
+    doc = json.loads(default_gain_path("igc").read_text())
+    good = tmp_path / "good.json"
+    _save_checked(good, doc, "igc", 8)
+    assert json.loads(good.read_text())["F"] == doc["F"]
+    doc["F"] = np.zeros_like(np.array(doc["F"])).tolist()  # open loop: the spiral diverges
+    bad = tmp_path / "bad.json"
+    with pytest.raises(DesignError, match="fails the gain-file check.*spectral radius"):
+        _save_checked(bad, doc, "igc", 4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.json"]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 from pathlib import Path
 
 from fmikit.errors import InputError
@@ -50,7 +51,6 @@ _DEFAULT_OUT = Path("results") / "design" / "igc_gain.json"
 
 def run_design(args) -> int:
     from controller import designer  # heavy: scipy.optimize, cvxpy (lazily in synthesis)
-    from controller.gains import save_gain_file
 
     if args.nav_constant < 2:
         raise InputError(f"--nav-constant must be >= 2 (PPN), got {args.nav_constant}")
@@ -67,15 +67,20 @@ def run_design(args) -> int:
     rh_out = check_file_out(Path(args.rollhold_out) if args.rollhold_out
                             else out.with_name("rollhold_gain.json"), "--rollhold-out")
     point = (args.airspeed, args.turn_rate, args.climb_rate)
+    from controller.synthesis import DesignError
     from plant.trim import TrimError
 
     try:
         doc, res, _model, _op = designer.design_igc(params, point, seed=args.seed, quick=args.quick,
                                                     nav_constant=args.nav_constant,
                                                     guidance_sign=args.guidance_sign)
+        _save_checked(out, doc, "igc", args.seed)
     except TrimError as exc:
         raise InputError(f"design point {point}: {exc}") from None
-    save_gain_file(out, doc)
+    except DesignError as exc:
+        print(f"mav-igc design: failed (seed {args.seed}): {exc}; nothing written to {out}; "
+              "try another --seed", file=sys.stderr)
+        return 1
     m = doc["modes"]
     print(f"IGC gain -> {out}  (design {point}, operating point {designer.LEVEL_TRIM})")
     print(f"  gamma {res.gamma:.4f} (sweep {res.gamma_sweep:.4f}), solver {res.solver} "
@@ -83,8 +88,31 @@ def run_design(args) -> int:
     print(f"  spectral radius {m['spectral_radius']:.5f}; zeta_sp {m['short_period']['zeta']:.3f}"
           f", zeta_dr {m['dutch_roll']['zeta']:.3f}, spiral {m['spiral']['pole']:.3f} 1/s")
     if not args.no_rollhold:
-        d2, r2, _ = designer.design_rollhold(params, seed=args.seed, quick=args.quick)
-        save_gain_file(rh_out, d2)
+        try:
+            d2, r2, _ = designer.design_rollhold(params, seed=args.seed, quick=args.quick)
+            _save_checked(rh_out, d2, "rollhold", args.seed)
+        except DesignError as exc:
+            print(f"mav-igc design: roll-hold failed (seed {args.seed}): {exc}; nothing "
+                  f"written to {rh_out} (the IGC gain {out} was written); try another "
+                  "--seed", file=sys.stderr)
+            return 1
         print(f"roll-hold gain -> {rh_out}  gamma {r2.gamma:.4f} (sweep {r2.gamma_sweep:.4f}),"
               f" spectral radius {d2['modes']['spectral_radius']:.5f}, {r2.elapsed_s:.1f} s")
     return 0
+
+
+def _save_checked(path: Path, doc: dict, kind: str, seed: int) -> None:
+    """Write the gain file only if its own loader accepts it (the loader recomputes the
+    closed loop); otherwise nothing is written and a DesignError says why."""
+    from controller.gains import GainFileError, load_gain_file, save_gain_file
+    from controller.synthesis import DesignError
+
+    probe = path.with_name(f".{path.name}.check")
+    save_gain_file(probe, doc)
+    try:
+        load_gain_file(probe, kind)
+    except GainFileError as exc:
+        probe.unlink(missing_ok=True)
+        raise DesignError(f"the designed {kind} gain fails the gain-file check: "
+                          f"{str(exc).split(': ', 1)[-1]}") from None
+    probe.replace(path)

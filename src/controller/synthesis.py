@@ -125,6 +125,11 @@ def delay_index(Acl: np.ndarray, dt: float, radius_max: float = DELAY_RADIUS_MAX
     return J
 
 
+class DesignError(RuntimeError):
+    """The synthesis found no acceptable gain (not bad input: try another seed or design
+    point)."""
+
+
 @dataclass(frozen=True)
 class GeneralisedPlant:
     """Discrete generalised plant x+ = A x + Bw w + Bu u, z = Cz x + Dzw w + Dzu u,
@@ -696,7 +701,7 @@ def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick
         # numerical failure of the SDP (seen with Clarabel on slow, nearly uncontrollable
         # closed-loop modes): keep the GA gain, report the swept norm, no refinement
         if np.max(np.abs(np.linalg.eigvals(closed_loop(gp, F)[0]))) >= 1.0:
-            raise RuntimeError("the GA found no stabilising gain")
+            raise DesignError("the GA found no stabilising gain")
         log.warning("LMI certificate failed for the GA gain; gamma from the frequency sweep")
         gam = hinf_norm_discrete(*closed_loop(gp, F), gp.dt)[0]
         s_used, st_used, Nfix = "none", "lmi_certificate_failed_gamma_from_sweep", None
