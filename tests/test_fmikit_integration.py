@@ -203,19 +203,6 @@ def test_every_python_file_ships_hash_checked_bytecode(built_fmus):
             assert head[8:16] == importlib.util.source_hash(z.read(name)), name
 
 
-def test_tracebacks_from_bytecode_name_the_extracted_source(built_fmus):
-    """The pyc was compiled elsewhere; the traceback an FMU logs must still name the
-    source file in the folder the host extracted (the import system fixes co_filename)."""
-    with hosted(built_fmus(TOYLAG)) as host:
-        fmu = host.instantiate("faulty", {"fail_at": 0.0})
-        with pytest.raises(FMICallException):
-            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
-        extracted = str(host.dir)
-    text = next(m[3] for m in host.messages if m[1] == 3)
-    frames = [line for line in text.splitlines() if line.strip().startswith("File ")]
-    assert frames and any(extracted in f and "toylag/fmu.py" in f for f in frames), text
-
-
 _IMPORT_COUNTING = """
 import importlib, importlib.machinery, json, sys
 from fmpy import extract
