@@ -319,7 +319,7 @@ def format_table(res: dict) -> str:
     for key, name, val, note in rows:
         out.append(f"{name:<48} {f(val):>10}  {res['targets'][key]:>9}  "
                    f"{_verdict(key, val):<7} {note}")
-    out += ["", "3 where the time goes, per macro step [us] (0.02 s):",
+    out += ["", f"3 where the time goes, per macro step [us] ({mi['sim_s'] / mi['ticks']:g} s):",
             f"  plant {ps['plant']:.1f}   controller {ps['controller']:.1f}   supervisor "
             f"{ps['supervisor']:.1f}   master (FMI calls, pythonfmu bridge, recording) "
             f"{ps['master']:.1f}   = FMU step {mi['fmu_loop_step_us']:.1f} (+ fixed load/"

@@ -75,11 +75,12 @@ def _libcosim(path, repeats, ticks):
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    from master.scenario import load_scenario
+    from master.scenario import build_system, load_scenario
+    from master.system import NS_PER_S
 
     log_output_level(CosimLogLevel.ERROR)
     sc = load_scenario(path)
-    step_ns = 20_000_000
+    step_ns = build_system(sc)[0].tick_ns  # the master's tick [ns], the same step for libcosim
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -127,7 +128,7 @@ def _libcosim(path, repeats, ticks):
         del ex, obs
         t3 = time.perf_counter()
         out.append({"wall_s": t3 - t0, "setup_s": t1 - t0, "loop_s": t2 - t1,
-                    "sim_s": ticks * step_ns / 1e9, "ticks": ticks, "final": final})
+                    "sim_s": ticks * step_ns / NS_PER_S, "ticks": ticks, "final": final})
     return out
 
 

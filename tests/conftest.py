@@ -34,3 +34,26 @@ def built_fmus(tmp_path_factory):
         return cache[spec]
 
     return build
+
+
+MASTER_TOYS = Path(__file__).parent / "master_toys"
+
+
+@pytest.fixture(scope="session")
+def toy_fmu(tmp_path_factory):
+    """Build a plain pythonfmu script of tests/master_toys once per session:
+    `toy_fmu("toycounter") -> Path` of its .fmu (named after the script's class)."""
+    pytest.importorskip("pythonfmu")
+    from pythonfmu.builder import FmuBuilder
+
+    root = tmp_path_factory.mktemp("master_toys")
+    cache: dict[str, Path] = {}
+
+    def build(stem: str) -> Path:
+        if stem not in cache:
+            dest = root / stem
+            dest.mkdir()
+            cache[stem] = Path(FmuBuilder.build_FMU(MASTER_TOYS / f"{stem}.py", dest=dest))
+        return cache[stem]
+
+    return build

@@ -27,7 +27,6 @@ from master.scenario import build_system, load_scenario
 pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[1]
-TOYS = Path(__file__).parent / "master_toys"
 
 
 def _scenario(tmp_path: Path, plant: Path, supervisor: Path, controller: Path | None,
@@ -72,11 +71,8 @@ def _compare(fmu, direct):
 
 
 @pytest.fixture(scope="module")
-def standin_igc(tmp_path_factory):
-    from pythonfmu.builder import FmuBuilder
-
-    out = tmp_path_factory.mktemp("standin_igc")
-    return Path(FmuBuilder.build_FMU(TOYS / "standin_igc.py", dest=out))
+def standin_igc(toy_fmu):
+    return toy_fmu("standin_igc")
 
 
 def test_direct_equals_fmu_master_open_loop(tmp_path, built_fmus, standin_igc):

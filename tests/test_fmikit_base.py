@@ -219,3 +219,28 @@ def test_early_outputs_defer_bad_parameters_to_exit():
     s.enter_initialization_mode()  # deferred
     with pytest.raises(FmuCallError, match="gain' must be >= 0"):
         s.exit_initialization_mode()
+
+
+def test_get_set_fast_paths_equal_pythonfmu():
+    """MavFmuBase serves get/set from one checked attrgetter per value-reference list;
+    reference: pythonfmu 0.7.0's own Fmi2Slave.get_*/set_* (per-variable getters/setters)
+    give the same values and the same TypeError on a variable of another type."""
+    from pythonfmu import Fmi2Slave
+    from pythonfmu.variables import Boolean, Integer, Real
+
+    c = Counter(instance_name="c", resources=".")
+    c.do_step(0.0, 0.02)
+    c.do_step(0.02, 0.02)
+    by_type = {t: [vr for vr, v in c.vars.items() if isinstance(v, t)]
+               for t in (Real, Integer, Boolean)}
+    for _ in range(2):  # the second pass is served from the cached plans
+        assert c.get_real(by_type[Real]) == Fmi2Slave.get_real(c, by_type[Real])
+        assert c.get_integer(by_type[Integer]) == Fmi2Slave.get_integer(c, by_type[Integer])
+        assert c.get_boolean(by_type[Boolean]) == Fmi2Slave.get_boolean(c, by_type[Boolean])
+    u_vr = next(vr for vr, v in c.vars.items() if v.name == "u")
+    c.set_real([u_vr], [3.5])
+    assert c.u == 3.5 and Fmi2Slave.get_real(c, [u_vr]) == [3.5]
+    n_vr = by_type[Integer][0]
+    for call in (lambda: c.get_real([n_vr]), lambda: Fmi2Slave.get_real(c, [n_vr])):
+        with pytest.raises(TypeError, match=f"valueReference={n_vr} is not of type Real"):
+            call()

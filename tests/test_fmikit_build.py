@@ -83,13 +83,24 @@ def test_spec_checks():
         build._collect(FmuSpec("X", "ghost.fmu:S", ("ghost",)))
 
 
-def test_vendor_name_changes_with_content_and_differs_per_fmu():
+def test_vendor_name_changes_with_content_and_differs_per_fmu(tmp_path):
+    import dataclasses
+    import shutil
+
     names = {build.vendor_name(s, build._digest(s, build._collect(s)))
              for s in (TOYLAG, CLASH_A, CLASH_B)}
     assert len(names) == 3 and all(n.startswith("mavigc_") for n in names)
     files = build._collect(TOYLAG)
     assert "toylag/data/lag.toml" in files and "fmikit/base.py" in files
     assert build._digest(TOYLAG, files) == build._digest(TOYLAG, build._collect(TOYLAG))
+    # one changed byte in one vendored file changes the digest (same spec name)
+    toys = TOYLAG.source_roots[0]
+    shutil.copytree(toys / "toylag", tmp_path / "toylag")
+    edited = dataclasses.replace(TOYLAG, source_roots=(tmp_path, *TOYLAG.source_roots[1:]))
+    assert build._digest(edited, build._collect(edited)) == build._digest(TOYLAG, files)
+    lag = tmp_path / "toylag" / "data" / "lag.toml"
+    lag.write_text(lag.read_text() + " ")
+    assert build._digest(edited, build._collect(edited)) != build._digest(TOYLAG, files)
 
 
 def test_registry_and_cli_arguments():

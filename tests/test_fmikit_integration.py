@@ -19,6 +19,7 @@ from fmikit_toys.specs import CLASH_A, CLASH_B, TOYLAG
 pytestmark = pytest.mark.integration
 
 H = 0.1  # s, communication step of the toy (its DefaultExperiment stepSize)
+TAU = 0.5  # s, the toy's lag time constant (toylag/data/lag.toml)
 
 
 def _run(host, fmu, t0_tick, n_steps):
@@ -48,7 +49,7 @@ def test_toy_output_matches_analytic_lag(built_fmus):
         fmu = host.instantiate("lag", {"u": 2.0})
         samples = _run(host, fmu, 0, 10)
     for k, (y, count) in enumerate(samples, start=1):
-        assert y == pytest.approx(2.0 * (1 - math.exp(-k * H / 0.5)), rel=1e-12)
+        assert y == pytest.approx(2.0 * (1 - math.exp(-k * H / TAU)), rel=1e-12)
         assert count == 2 * k  # two 0.05 s substeps per 0.1 s step
 
 
@@ -114,7 +115,8 @@ def test_two_instances_of_one_fmu_stay_independent(built_fmus):
         ya = _run(host, a, 0, 3)
         yb = _run(host, b, 0, 3)
         ya_more = _run(host, a, 3, 1)
-    assert ya[-1][0] == pytest.approx(1.0 * (1 - math.exp(-0.3 / 0.5)), rel=1e-12)
+    assert ya[-1][0] == pytest.approx(1.0 * (1 - math.exp(-0.3 / TAU)), rel=1e-12)
+    # instance b was given tau = 0.2 s
     assert yb[-1][0] == pytest.approx(5.0 * (1 - math.exp(-0.3 / 0.2)), rel=1e-12)
     assert ya_more[0][1] == 8  # a's hidden counter was not advanced by b's steps
 

@@ -26,16 +26,10 @@ TOYS = Path(__file__).parent / "master_toys"
 
 
 @pytest.fixture(scope="module")
-def toys(tmp_path_factory):
-    pytest.importorskip("pythonfmu")
-    from pythonfmu.builder import FmuBuilder
-
-    out = tmp_path_factory.mktemp("toyfmus")
-    built = {}
-    for script in sorted(TOYS.glob("toy*.py")):
-        fmu = Path(FmuBuilder.build_FMU(script, dest=out))
-        built[fmu.stem] = fmu
-    return built
+def toys(toy_fmu):
+    """The toy FMUs by model name (ToyCounter, ...)."""
+    built = (toy_fmu(script.stem) for script in sorted(TOYS.glob("toy*.py")))
+    return {fmu.stem: fmu for fmu in built}
 
 
 def _opts(duration, **kw):

@@ -9,7 +9,6 @@ later (t = 11.28 s).
 """
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -17,20 +16,14 @@ from master.cli import main
 
 pytestmark = pytest.mark.integration
 
-TOYS = Path(__file__).parent / "master_toys"
 
 
 @pytest.fixture(scope="module")
-def standins(tmp_path_factory):
-    pytest.importorskip("pythonfmu")
-    from pythonfmu.builder import FmuBuilder
-
-    out = tmp_path_factory.mktemp("standins")
-    return {n: Path(FmuBuilder.build_FMU(TOYS / f"standin_{n}.py", dest=out))
-            for n in ("plant", "igc", "supervisor")}
+def standins(toy_fmu):
+    return {n: toy_fmu(f"standin_{n}") for n in ("plant", "igc", "supervisor")}
 
 
-def _scenario(tmp_path, standins, duration=40.0, extra_plant=""):
+def _scenario(tmp_path, standins, duration=40.0):
     text = f"""\
 name = "standin"
 duration = {duration}   # [s]
@@ -38,7 +31,6 @@ duration = {duration}   # [s]
 fmu = "{standins['plant']}"
 [plant.parameters]
 init_h = 20.0     # [m]
-{extra_plant}
 [controller]
 fmu = "{standins['igc']}"
 [supervisor]

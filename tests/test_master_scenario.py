@@ -112,12 +112,12 @@ def test_bad_scenario_is_one_line_exit_2_no_output(case, tmp_path, capsys, monke
     assert [p.name for p in tmp_path.iterdir()] == ["x.toml"]
 
 
-def test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff(tmp_path, capsys, monkeypatch):
-    pytest.importorskip("pythonfmu")
-    from pythonfmu.builder import FmuBuilder
+@pytest.mark.integration
+def test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff(tmp_path, capsys, monkeypatch,
+                                                              toy_fmu):
+    import shutil
 
-    toys = Path(__file__).parent / "master_toys"
-    fmu = Path(FmuBuilder.build_FMU(toys / "toycounter.py", dest=tmp_path))
+    fmu = Path(shutil.copy(toy_fmu("toycounter"), tmp_path))  # beside the toml: named by file
     path = tmp_path / "swap.toml"
     text = (f"name = 'swap'\nduration = 1.0\n[plant]\nfmu = '{fmu.name}'\n"
             f"[controller]\nfmu = '{fmu.name}'\n[supervisor]\nfmu = '{fmu.name}'\n"
@@ -131,6 +131,3 @@ def test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff(tmp_path, capsys,
     assert "- elevator_cmd: missing (role 'plant' expects input Real [rad])" in err[0]
     assert not (tmp_path / "out").exists()
 
-
-test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff = pytest.mark.integration(
-    test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff)

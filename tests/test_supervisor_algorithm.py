@@ -164,8 +164,11 @@ def test_n3_reaches_waypoint_with_rho_decaying():
 
 
 # ------------------------------------------------------------------ feasibility, eq. (rcons4)
+R_MIN = 17.93  # m, the default R_min = Va^2 / (g tan 20 deg) at 8 m/s (supervisor README)
+
+
 def test_feasibility_boundary_is_n2_arc_radius_equals_r_min():
-    r_min = 17.93
+    r_min = R_MIN
     rng = np.random.default_rng(1)
     for _ in range(500):
         rho = rng.uniform(-math.pi, math.pi)
@@ -183,7 +186,7 @@ def test_feasibility_boundary_is_n2_arc_radius_equals_r_min():
 
 def test_general_n_saturation_boundary():
     # guidance-anchors section 6: a_c = Va^2/R_min exactly at r_a = N R_min sin rho.
-    r_min, rho = 20.0, 0.3
+    r_min, rho = 20.0, 0.3  # [m], [rad]
     for n_const in (2.0, 3.0, 5.0):
         r_a = n_const * r_min * math.sin(rho)
         assert pn_acceleration(rho, r_a, VA, n_const) == pytest.approx(VA**2 / r_min)
@@ -191,7 +194,8 @@ def test_general_n_saturation_boundary():
 
 def test_feasibility_symmetric_for_left_turns():
     # paper writes sin(rho); we use sin|rho| so a left-hand (rho < 0) waypoint is also tested
-    assert is_feasible(10.0, -0.3, 17.93) == is_feasible(10.0, 0.3, 17.93) is False
+    # r_a = 10 m, rho = -/+0.3 rad
+    assert is_feasible(10.0, -0.3, R_MIN) == is_feasible(10.0, 0.3, R_MIN) is False
 
 
 # ------------------------------------------------------------------ Algorithm I logic

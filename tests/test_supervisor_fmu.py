@@ -127,7 +127,8 @@ def test_long_step_equals_sampled_steps_and_short_step_holds():
     b.do_step(0.1, 0.01)                 # sample at t = 0.1 s runs
     b.do_step(0.11, 0.005)               # no sample instant in [0.11, 0.115): outputs hold
     after_hold = read(b)
-    b.do_step(0.115, 0.005)
+    b.gps_north = 2000.0                 # a new input: a step that sampled would show it
+    b.do_step(0.115, 0.005)              # [0.115, 0.12): no sample instant, outputs hold
     assert read(b) == after_hold
     assert before != after_hold
 

@@ -2,8 +2,9 @@
 
 References: docs/develop.md (WaypointSupervisor contract, DefaultExperiment 0.02 s);
 shared/notes/fmi-and-cosimulation.md section 2.5 (fmpy validate must pass; exceptions
-reach the FMI logger). Each fmpy run is in a fresh subprocess: pythonfmu 0.7.0 cannot
-instantiate the same FMU twice in one process (PythonFMU#228; seen here too).
+reach the FMI logger). Each fmpy run is in a fresh subprocess, as a user's `fmpy
+simulate` is (fmikit's generated script fixes PythonFMU#228 for in-process reuse; the
+conformance tests cover that).
 """
 
 import json
@@ -44,11 +45,8 @@ RUN = textwrap.dedent("""
 
 
 @pytest.fixture(scope="module")
-def fmu_path(tmp_path_factory):
-    from fmikit.build import FmuSpec, build_fmu
-    spec = FmuSpec(name="WaypointSupervisor", slave="supervisor.fmu:WaypointSupervisorSlave",
-                   packages=("supervisor", "fmikit"), data=("supervisor/data/*.toml",))
-    return build_fmu(spec, tmp_path_factory.mktemp("fmus"))  # validates with fmpy
+def fmu_path(built_fmus):
+    return built_fmus("WaypointSupervisor")  # the shipped spec; build_fmu validates with fmpy
 
 
 def run(fmu_path, waypoints):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -13,12 +14,9 @@ from controller.igc_model import XI, YI, IgcModel
 from controller.modes import continuous_poles, mode_summary
 from controller.synthesis import (
     SAMPLE_PERIOD,
-    closed_loop,
     delayed_radius,
     design,
     discretize,
-    generalised_plant,
-    hinf_norm_discrete,
     plant_closed_loop_discrete,
     static_guidance,
     steady_state,
@@ -61,8 +59,7 @@ def rollhold_model(model: IgcModel) -> IgcModel:
     A[XI.X1, XI.X1] = A[XI.X2, XI.X2] = -1.0
     C = model.C.copy()
     C[YI.X1] = 0.0
-    return IgcModel(A=A, B=model.B.copy(), C=C, trim=model.trim, nav_constant=model.nav_constant,
-                    ac_row=model.ac_row)
+    return replace(model, A=A, C=C)
 
 
 def kinematic_guidance_model(model: IgcModel, r_a: float) -> IgcModel:
@@ -78,9 +75,7 @@ def kinematic_guidance_model(model: IgcModel, r_a: float) -> IgcModel:
     A[XI.X1] = -(r_a / va) * row
     A[XI.X2] = 0.0
     A[XI.X2, XI.X2] = -1.0
-    return IgcModel(A=A, B=model.B.copy(), C=model.C.copy(), trim=model.trim,
-                    nav_constant=model.nav_constant, ac_row=model.ac_row,
-                    guidance_sign=model.guidance_sign)
+    return replace(model, A=A)
 
 
 #: ranges [m] at which the physical guidance loop is checked by the GA (kinematic models)
@@ -237,7 +232,8 @@ def paper_fd_verdict(model: IgcModel) -> dict:
 def robustness_table(F: np.ndarray, params=None, airspeeds=(7.0, 8.0, 9.0),
                      turn_rates=(0.0, 0.4, 0.8), climb_rate=0.0, nav_constant=3.0,
                      guidance_sign=-1.0) -> list:
-    """Closed-loop discrete spectral radius of one gain over a grid of plant trims."""
+    """Closed-loop discrete spectral radius of one gain over a grid of plant trims, without
+    and with one sample of computation delay."""
     from controller.plantmodel import trim_and_model
 
     rows = []
@@ -252,14 +248,10 @@ def robustness_table(F: np.ndarray, params=None, airspeeds=(7.0, 8.0, 9.0),
             ms = mode_summary(Acl, dt=SAMPLE_PERIOD)
             rows.append({"airspeed": va, "turn_rate": tr, "climb_rate": climb_rate,
                          "spectral_radius": ms["spectral_radius"],
+                         "spectral_radius_delayed": delayed_radius(m, F, delay=1),
                          "zeta_sp": ms["short_period"]["zeta"],
                          "zeta_dr": ms["dutch_roll"]["zeta"], "min_zeta": ms["min_zeta"],
                          "feasible": bool(getattr(t, "feasible", True)),
                          "on_limits": list(getattr(t, "on_limits", ()))})
     return rows
 
-
-def hinf_of(model: IgcModel, F: np.ndarray, weights: Weights, tracked=(YI.H, YI.X1)) -> float:
-    """Swept H-infinity norm of the weighted closed loop (independent of any LMI)."""
-    g = generalised_plant(model, weights, tracked=tracked)
-    return hinf_norm_discrete(*closed_loop(g, F), g.dt)[0]

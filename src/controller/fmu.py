@@ -24,13 +24,12 @@ from operator import attrgetter
 
 import numpy as np
 
-from controller.gains import load_gain_file
+from controller.gains import SAMPLE_PERIOD, load_gain_file
 from controller.law import LawInput, LawParams, initial_state, update
 from fmikit.base import MavFmuBase, SampleClock
 
 __all__ = ["IgcControllerSlave"]
 
-SAMPLE_PERIOD = 0.02  # s, fixed (paper: control input update every 0.02 s)
 _INPUTS = (
     ("q", "rad/s", "body pitch rate"),
     ("theta", "rad", "pitch angle (3-2-1 Euler)"),

@@ -17,8 +17,10 @@ import numpy as np
 
 from fmikit.errors import InputError
 
-__all__ = ["GainFile", "GainFileError", "load_gain_file", "save_gain_file", "default_gain_path",
-           "FORMAT", "Y_NAMES", "U_NAMES"]
+__all__ = ["SAMPLE_PERIOD", "GainFile", "GainFileError", "load_gain_file", "save_gain_file",
+           "default_gain_path", "FORMAT", "Y_NAMES", "U_NAMES"]
+
+SAMPLE_PERIOD = 0.02  # s, paper: control input update (controller sampling) every 0.02 s
 
 FORMAT = "mav-igc-gain/1"
 Y_NAMES = ("q", "theta", "h", "p", "r", "phi", "x1")

@@ -47,20 +47,6 @@ SERVO_WN2 = 2367.0  # 1/s^2, paper: servo s^2 + 72.22 s + 2367
 SERVO_2ZWN = 72.22  # 1/s, paper
 
 
-class X9(IntEnum):
-    """Slots of the paper's 9-state rigid-body model X (eq. Lintable1)."""
-
-    U = 0
-    W = 1
-    Q = 2
-    THETA = 3
-    H = 4
-    V = 5
-    P = 6
-    R = 7
-    PHI = 8
-
-
 class XI(IntEnum):
     """Slots of the 15-state IGC model X_I (eq. state13)."""
 
@@ -79,6 +65,10 @@ class XI(IntEnum):
     DE_DOT = 12  # elevator servo rate [rad/s]
     DR = 13  # rudder servo position [rad]
     DR_DOT = 14  # rudder servo rate [rad/s]
+
+
+#: Slots of the paper's 9-state rigid-body model X (eq. Lintable1): the first nine of X_I.
+X9 = IntEnum("X9", [(s.name, int(s)) for s in XI if s <= XI.PHI])
 
 
 class UI(IntEnum):

@@ -45,6 +45,7 @@ class LawInput(IntEnum):
     H_REF = 9  # m
 
 
+_H, _PHI, _D = int(LawInput.H), int(LawInput.PHI), int(LawInput.MISS_DISTANCE)
 _MODE, _PHI_REF, _H_REF = int(LawInput.MODE), int(LawInput.PHI_REF), int(LawInput.H_REF)
 
 
@@ -80,14 +81,14 @@ def command(u, params: LawParams) -> np.ndarray:
     g = params.rollhold if roll else params.igc
     y = u[:7]  # a view: never written below (dy and cmd are new arrays)
     dy = y - g.y_trim
-    h_err = y[2] - u[_H_REF]  # altitude error about the reference (trim h unused)
-    dy[2] = h_err
+    h_err = y[_H] - u[_H_REF]  # altitude error about the reference (trim h unused)
+    dy[_H] = h_err
     cmd = g.u_trim
     if roll:
-        dphi = u[_PHI_REF] - g.y_trim[5]
+        dphi = u[_PHI_REF] - g.y_trim[_PHI]
         dy = dy - g.ff_y * dphi
-        dy[2] = h_err
-        dy[6] = 0.0
+        dy[_H] = h_err  # (ff_y's h entry is round-off, not zero: keep the error exact)
+        dy[_D] = 0.0
         cmd = cmd + g.ff_u * dphi
     cmd = cmd + g.F @ dy
     return np.minimum(np.maximum(cmd, g.u_min), g.u_max)  # = np.clip, 2 us cheaper

@@ -26,7 +26,6 @@ MODE_GROUPS: dict[str, tuple[int, tuple]] = {
     "elevator_servo": (2, (XI.DE, XI.DE_DOT)),
     "rudder_servo": (2, (XI.DR, XI.DR_DOT)),
 }
-LONG = (XI.U, XI.W, XI.Q, XI.THETA, XI.H)
 LAT = (XI.V, XI.P, XI.R, XI.PHI)
 
 

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
-
 from controller.gains import load_gain_file
 from controller.modes import mode_summary
 from controller.synthesis import SAMPLE_PERIOD, discretize
 
-__all__ = ["igc_open_loop_modes", "closed_loop_modes", "run_modes", "PAPER_CLOSED_LOOP",
+__all__ = ["igc_open_loop_modes", "closed_loop_modes_at", "run_modes", "PAPER_CLOSED_LOOP",
            "PAPER_OPEN_LOOP_IGC"]
 
 #: paper, table "Poles of closed loop IGC linear state space model"
@@ -58,24 +56,6 @@ def igc_open_loop_modes(params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0
 
     m = design_model(params, airspeed, turn_rate, climb_rate, nav_constant)
     return _clean(mode_summary(m.A))
-
-
-def closed_loop_modes(gain_file=None) -> dict:
-    """Closed-loop modes (continuous equivalents ln(z)/T) of a gain file's F on the discrete
-    design model stored in the file (the operating-point model), plus the design-point modes
-    recorded at design time and the spectral radius."""
-    g = load_gain_file(gain_file)
-    dm = g.doc["design_model"]
-    Acl = np.asarray(dm["Ad"]) + np.asarray(dm["Bd"]) @ g.F @ np.asarray(dm["C"])
-    out = _clean(mode_summary(Acl, dt=g.sample_period))
-    out["gain_file"] = g.path
-    out["operating_point"] = {k: g.doc["trim"][k] for k in ("airspeed", "turn_rate",
-                                                            "climb_rate")}
-    out["design_point"] = {k: g.doc["design_trim"][k] for k in ("airspeed", "turn_rate",
-                                                                "climb_rate")}
-    out["design_point_modes"] = _clean(g.doc["modes"])
-    out["gamma"] = g.doc.get("gamma")
-    return out
 
 
 def closed_loop_modes_at(gain_file, params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0):
@@ -148,19 +128,7 @@ def robustness_rows(gain_file=None, params=None, airspeeds=(7.0, 8.0, 9.0),
                     turn_rates=(0.0, 0.4, 0.8)) -> list[dict]:
     """The gain's closed loop over a trim grid, without and with one sample of delay."""
     from controller.designer import robustness_table
-    from controller.plantmodel import trim_and_model
-    from controller.synthesis import delay_augment
 
     g = load_gain_file(gain_file)
-    rows = robustness_table(g.F, params, airspeeds, turn_rates,
+    return robustness_table(g.F, params, airspeeds, turn_rates,
                             nav_constant=g.doc.get("nav_constant", 3.0))
-    for r in rows:
-        if "error" in r:
-            continue
-        m, _ = trim_and_model(params, r["airspeed"], r["turn_rate"], 0.0,
-                              g.doc.get("nav_constant", 3.0))
-        Ad, Bd = discretize(m.A, m.B, SAMPLE_PERIOD)
-        Aa, Ba, Ca = delay_augment(Ad, Bd, m.C, 1)
-        r["spectral_radius_delayed"] = float(np.max(np.abs(np.linalg.eigvals(
-            Aa + Ba @ g.F @ Ca))))
-    return rows

@@ -19,13 +19,15 @@ with A_cl = A + Bu F Cy, B_cl = Bw + Bu F Dyw, C_cl = Cz + Dzu F Cy, D_cl = Dzw 
 It implies P > 0, rho(A_cl) < 1 and ||T_zw||_inf < gamma (drop the 2nd and 4th block rows and
 columns and it is the paper's LMI).
 
-Slack structure (what makes it an LMI): N is a free 19x19 decision matrix constrained by
-    N Bu = Bu M,     M = diag(m_1, m_2, m_3) fixed (chosen by the GA),
-so N Bu F = Bu M F = Bu L with L = M F linear, and F = M^-1 L keeps C_cl linear in L.
-The GA (scipy differential_evolution, the paper's "GA") searches log10 m_i and a W3 scale.
-Then an alternating refinement: with F fixed, solve for (P, N) unstructured (certificate);
-with that N fixed, solve the LMI for (P, F, gamma) -- the paper's exact step (N_d fixed,
-solve for P_d, F_d) -- repeated while gamma decreases and the damping index does not worsen.
+The search (what makes the bilinear problem tractable): the GA (scipy
+differential_evolution, the paper's "GA") searches F itself, through the affine map of
+`GainMap` (F = reshape(T z + c): fixed columns, the d column tied), scored by the
+paper's damping index (plus delay and robustness terms). Then an alternating refinement:
+with F fixed, solve for (P, N) unstructured (the certificate, N is the slack N_d); with that
+N fixed, solve the LMI for (P, F, gamma) -- the paper's exact step (N_d fixed, solve for
+P_d, F_d) -- repeated while gamma decreases and the damping index does not worsen. (A
+structured slack N Bu = Bu diag(m), which makes the problem jointly convex, was tried and
+removed: infeasible on this plant, see README.)
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
+from controller.gains import SAMPLE_PERIOD  # s (one definition, shared with the FMU)
 from controller.igc_model import XI, YI, IgcModel
 from controller.modes import mode_summary
 from controller.weights import Weights, weight_state_space
@@ -53,7 +56,6 @@ __all__ = [
     "closed_loop",
     "hinf_norm_discrete",
     "damping_index",
-    "solve_structured_lmi",
     "solve_lmi_fixed_n",
     "certificate_fixed_f",
     "ga_stabilising_gain",
@@ -62,7 +64,6 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
-SAMPLE_PERIOD = 0.02  # s, paper: controller sampling time
 
 
 def discretize(A, B, dt):
@@ -241,55 +242,8 @@ def damping_index(modes: dict, zeta_min: float = 0.4) -> float:
     for k in ("phugoid", "guidance", "elevator_servo", "rudder_servo"):
         z = modes[k]["zeta"]
         J += 3.0 * max(0.0, 0.2 - (z if np.isfinite(z) else -1.0))
-    J += 100.0 * max(0.0, modes["spectral_radius"] - 0.9995)
+    J += 100.0 * max(0.0, modes["spectral_radius"] - DELAY_RADIUS_MAX)
     return J
-
-
-class _LmiProblem:
-    """The structured-slack LMI compiled once (DPP) with M and M^-1 as parameters."""
-
-    def __init__(self, g: GeneralisedPlant, eps: float = 1e-7, f_bound: float | None = None):
-        import cvxpy as cp
-
-        self.cp = cp
-        self.g = g
-        n = g.A.shape[0]
-        nw = g.Bw.shape[1]
-        nz = g.Cz.shape[0]
-        nu, ny = g.Bu.shape[1], g.Cy.shape[0]
-        self.P = cp.Variable((n, n), symmetric=True)
-        self.N = cp.Variable((n, n))
-        self.L = cp.Variable((nu, ny))
-        self.gam = cp.Variable(nonneg=True)
-        self.m = cp.Parameter(nu)
-        self.minv = cp.Parameter(nu)
-        Bu = g.Bu
-        NA = self.N @ g.A + Bu @ self.L @ g.Cy
-        NB = self.N @ g.Bw + Bu @ self.L @ g.Dyw
-        DzuMinv = g.Dzu @ cp.diag(self.minv)
-        Ccl = g.Cz + DzuMinv @ self.L @ g.Cy
-        Dcl = g.Dzw + DzuMinv @ self.L @ g.Dyw
-        Z = np.zeros
-        lmi = cp.bmat([
-            [self.P, Z((n, nw)), NA.T, Ccl.T],
-            [Z((nw, n)), self.gam * np.eye(nw), NB.T, Dcl.T],
-            [NA, NB, self.N + self.N.T - self.P, Z((n, nz))],
-            [Ccl, Dcl, Z((nz, n)), self.gam * np.eye(nz)],
-        ])
-        size = 2 * n + nw + nz
-        cons = [
-            0.5 * (lmi + lmi.T) >> eps * np.eye(size),
-            self.N @ Bu == Bu @ cp.diag(self.m),
-            self.P >> eps * np.eye(n),
-        ]
-        if f_bound is not None:
-            cons.append(cp.abs(self.L) <= f_bound)
-        self.prob = cp.Problem(cp.Minimize(self.gam), cons)
-
-    def solve(self, m: np.ndarray, solver: str = "CLARABEL"):
-        self.m.value = np.asarray(m, float)
-        self.minv.value = 1.0 / np.asarray(m, float)
-        return _solve(self.prob, solver, lambda: np.diag(1.0 / m) @ self.L.value, self.gam)
 
 
 def _solve(prob, solver, getF, gam):
@@ -369,11 +323,6 @@ def certificate_fixed_f(g: GeneralisedPlant, F: np.ndarray, solver="CLARABEL", e
     prob = cp.Problem(cp.Minimize(gam), [0.5 * (lmi + lmi.T) >> eps * np.eye(2 * n + nw + nz)])
     Nv, gv, _, _ = _solve(prob, solver, lambda: N.value, gam)
     return Nv, gv
-
-
-def solve_structured_lmi(g: GeneralisedPlant, m: np.ndarray, solver="CLARABEL"):
-    """One structured-slack solve for given M = diag(m). Returns (F, gamma, solver, status)."""
-    return _LmiProblem(g).solve(np.asarray(m, float), solver)
 
 
 @dataclass
@@ -736,9 +685,3 @@ def design(model: IgcModel, weights: Weights | None = None, seed: int = 1, quick
     )
 
 
-def y_index(name: str) -> int:
-    """Column of F for a Y_I name (q, theta, h, p, r, phi, x1)."""
-    return int(YI[name.upper()])
-
-
-_ = XI  # re-exported slots are used by callers through controller.igc_model

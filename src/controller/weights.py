@@ -32,15 +32,6 @@ class Weights:
     def from_dict(cls, d: dict) -> Weights:
         return cls(**{k: (tuple(v) if isinstance(v, list) else float(v)) for k, v in d.items()})
 
-    def scaled(self, w3_scale: float = 1.0, w1_scale: float = 1.0) -> Weights:
-        """Copy with W3 and W1 gains multiplied (used by the GA)."""
-        return Weights(
-            w1_bandwidth=self.w1_bandwidth,
-            w1_gain=tuple(w1_scale * g for g in self.w1_gain),
-            w2_corner=self.w2_corner,
-            w2_gain=self.w2_gain,
-            w3_gain=tuple(w3_scale * g for g in self.w3_gain),
-        )
 
 
 def weight_state_space(w: Weights):

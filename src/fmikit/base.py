@@ -205,10 +205,6 @@ class MavFmuBase(Fmi2Slave):
         """Register String `name` (typically a fixed parameter such as a file name)."""
         return self._add(String, name, causality, description, variability, initial, start)
 
-    def unit_of(self, name: str) -> str:
-        """The unit registered for Real `name`."""
-        return self._units[name]
-
     def _add(self, cls, name, causality, description, variability, initial, start):
         if not (isinstance(name, str) and name.isidentifier()):
             raise FmuDefinitionError(f"variable name {name!r} must be a Python identifier")
@@ -291,14 +287,6 @@ class MavFmuBase(Fmi2Slave):
         "100% s" is read as a conversion and crashes the host. Escaping makes it literal.
         """
         super().log(msg.replace("%", "%%"), status=status, category=category)
-
-    def log_info(self, msg: str) -> None:
-        """Send an informational message (status ok, category logAll) to the FMI logger."""
-        self.log(msg, status=Fmi2Status.ok, category="logAll")
-
-    def log_warning(self, msg: str) -> None:
-        """Send a warning (status fmi2Warning) to the FMI logger."""
-        self.log(msg, status=Fmi2Status.warning, category="logStatusWarning")
 
     def _report(self, call: str, exc: BaseException) -> str:
         """Log `exc` (type, message, last frames) with status fmi2Error; return the text."""

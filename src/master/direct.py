@@ -19,8 +19,9 @@ complete, ground contact, stall held for `stall_time`, non-finite values), evalu
 initialisation and after every tick like `master.engine.run_system`.
 
 What it is for: many runs of one scenario (Monte Carlo, tuning, regression) where the FMI
-boundary is not what is being studied; it is about 1.5-2x faster per step than the FMU
-master (see docs/benchmarks.md). What it is *not*: a check of the FMUs themselves.
+boundary is not what is being studied; it is 2.65x faster than the FMU master on the
+rectangle (docs/benchmarks.md, 2026-12-14). What it is *not*: a check of the FMUs
+themselves.
 `tests/test_direct.py` runs both on the same scenario and requires the same rows to
 round-off, which is also why the overhead figure of the benchmarks compares like with like.
 
@@ -44,7 +45,7 @@ import numpy as np
 
 from fmikit.errors import InputError
 from master.engine import RunResult
-from master.roles import DEFAULT_CONNECTIONS
+from master.roles import DEFAULT_CONNECTIONS, ROLES
 from master.scenario import Scenario, load_scenario
 from master.system import NS_PER_S
 
@@ -61,13 +62,6 @@ SUPERVISOR_OUTPUTS = ("miss_distance", "rho", "range", "mode", "phi_ref", "waypo
                       "mission_complete", "n_reached", "n_infeasible", "n_missed",
                       "last_event")
 CONTROLLER_OUTPUTS = ("elevator_cmd", "rudder_cmd", "thrust_cmd")
-_UNITS = {"north": "m", "east": "m", "h": "m", "u": "m/s", "v": "m/s", "w": "m/s",
-          "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad", "theta": "rad", "psi": "rad",
-          "elevator": "rad", "rudder": "rad", "airspeed": "m/s", "alpha": "rad", "beta": "rad",
-          "thrust": "N", "gps_north": "m", "gps_east": "m", "sat_time_elevator": "s",
-          "sat_time_rudder": "s", "sat_time_thrust": "s", "miss_distance": "m", "rho": "rad",
-          "range": "m", "phi_ref": "rad", "elevator_cmd": "rad", "rudder_cmd": "rad",
-          "thrust_cmd": "N"}
 
 
 class DirectLoopError(InputError):
@@ -109,8 +103,7 @@ class LawController:
     same names and defaults).
     """
 
-    def __init__(self, gain_file: str = "", rollhold_gain_file: str = "",
-                 sample_period: float = 0.02):
+    def __init__(self, gain_file: str = "", rollhold_gain_file: str = ""):
         from controller import law
         from controller.gains import load_gain_file
 
@@ -118,17 +111,16 @@ class LawController:
         self.params = law.LawParams(igc=load_gain_file(gain_file or None, "igc"),
                                     rollhold=load_gain_file(rollhold_gain_file or None,
                                                             "rollhold"))
-        self.sample_period = sample_period
         self._x = law.initial_state(self.params)
 
     def initial(self):
         self._x = self._law.initial_state(self.params)
-        return tuple(float(v) for v in self._law.output(0.0, self._x, None, self.params))
+        return tuple(self._law.output(0.0, self._x, None, self.params).tolist())
 
     def step(self, t, y):
         law = self._law
         self._x = law.update(t, self._x, y, self.params)
-        return tuple(float(v) for v in law.output(t, self._x, y, self.params))
+        return tuple(law.output(t, self._x, y, self.params).tolist())
 
 
 def default_controller(gain_file: str = "", rollhold_gain_file: str = "") -> DirectController:
@@ -158,7 +150,7 @@ class DirectRun:
 
 
 def _plant_setup(scenario: Scenario):
-    from plant.fmu import _SLOT, PAPER_INITIAL
+    from plant.fmu import _SLOT, DEFAULT_GPS_PERIOD, DEFAULT_SUBSTEP, PAPER_INITIAL
     from plant.params import load_params
     from plant.state import N_STATES
 
@@ -172,8 +164,8 @@ def _plant_setup(scenario: Scenario):
     x = [0.0] * N_STATES
     for key, slot in _SLOT.items():
         x[slot] = float(given.get(f"init_{key}", PAPER_INITIAL[key]))
-    substep = float(given.get("substep", 0.005))
-    gps_period = float(given.get("gps_period", 1.0))
+    substep = float(given.get("substep", DEFAULT_SUBSTEP))
+    gps_period = float(given.get("gps_period", DEFAULT_GPS_PERIOD))
     for name, value in (("substep", substep), ("gps_period", gps_period)):
         if not (math.isfinite(value) and value > 0):
             raise DirectLoopError(f"{scenario.path}: key 'plant.parameters.{name}': must be "
@@ -183,13 +175,14 @@ def _plant_setup(scenario: Scenario):
 
 
 def _supervisor_params(scenario: Scenario):
+    from dataclasses import fields
+
     from supervisor.fmu import _DEFAULTS
     from supervisor.params import SupervisorParams, parse_waypoints
 
     given = dict(scenario.component("supervisor").parameters)
-    values = {f: getattr(_DEFAULTS, f) for f in ("r_t", "R_min", "phi_r", "rho_switch",
-                                                 "on_missed", "reach_check", "missed_samples",
-                                                 "missed_margin", "sample_period")}
+    values = {f.name: getattr(_DEFAULTS, f.name) for f in fields(SupervisorParams)
+              if f.name != "waypoints"}
     for k, v in given.items():
         if k == "waypoints":
             continue
@@ -222,7 +215,8 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
     stop: evaluate the scenario's stop conditions (else run the whole duration).
     record: keep every row (else only the last row is returned: the cheapest
         Monte Carlo setting; the summary is then computed on that one row).
-    profile: time the plant, controller and supervisor calls (adds ~1 us per tick).
+    profile: time the plant, controller and supervisor calls (six perf_counter calls per
+        tick).
     """
     from master.results import summarize
     from plant.dynamics import air_data, at_limits, saturate_inputs
@@ -370,7 +364,7 @@ def run_direct(scenario_path: str | Path | Scenario, *, controller: DirectContro
     columns = ([f"plant.{c}" for c in PLANT_OUTPUTS]
                + [f"controller.{c}" for c in CONTROLLER_OUTPUTS]
                + [f"supervisor.{c}" for c in SUPERVISOR_OUTPUTS])
-    units = [_UNITS.get(c.split(".", 1)[1]) for c in columns]
+    units = [ROLES[c.split(".", 1)[0]].variables[c.split(".", 1)[1]].unit for c in columns]
     result = RunResult(status=status, reason=reason, stop_signal=stop_signal, time=times,
                        columns=columns, units=units, data=rows[:n].copy(), wall_time_s=wall)
     summary = summarize(result, scenario.name, scenario.waypoints)

@@ -55,7 +55,7 @@ __all__ = ["Threshold", "RunOptions", "RunResult", "run_system", "prepare"]
 log = logging.getLogger(__name__)
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-_LEVEL = [logging.INFO, logging.WARNING, logging.ERROR, logging.ERROR, logging.CRITICAL,
+_LEVEL = [logging.DEBUG, logging.WARNING, logging.ERROR, logging.ERROR, logging.CRITICAL,
           logging.INFO]
 
 
@@ -212,7 +212,6 @@ class _Instance:
         self.instantiated = False
         self.messages: list[FmuMessage] = []
         # filled by the engine
-        self.out_names: dict[str, list[str]] = {}
         self.gets: list[tuple[Any, Any, Any, Any]] = []  # (fn, vr_arr, c_size_t n, val_arr)
         self.sets: list[tuple[Any, Any, Any, Any, list[tuple[int, Any, int]]]] = []
         self.comp = None  # c_void_p of the fmi2Component
@@ -244,8 +243,6 @@ def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
         sink.append(m)
         flog = logging.getLogger(f"master.fmu.{target.role}")
         level = _LEVEL[st] if 0 <= st < len(_LEVEL) else logging.ERROR
-        if st == 0:
-            level = logging.DEBUG
         flog.log(level, "[%s] %s", _STATUS[st] if 0 <= st < 6 else st, m.message)
 
     cb = fmi2CallbackFunctions()
@@ -351,7 +348,6 @@ def run_system(system: System, options: RunOptions,
             inst.instantiated = True
             _resolve(inst, system, interfaces, real_idx, int_idx, rbuf_c, ibuf_c)
 
-        md_of = {r: interfaces[r].md for r in instances}
         phase = "setupExperiment"
         pending: dict[str, dict] = {}
         for c in system.components:
@@ -361,13 +357,13 @@ def run_system(system: System, options: RunOptions,
                 inst.fmu.setupExperiment(startTime=0.0, stopTime=options.duration)
                 phase = "start values"
                 pending[c.role] = apply_start_values(
-                    inst.fmu, md_of[c.role], dict(c.parameters),
+                    inst.fmu, inst.itf.md, dict(c.parameters),
                     settable=settable_in_instantiated)
                 phase = "enterInitializationMode"
                 inst.fmu.enterInitializationMode()
                 inst.initialized = True
                 phase = "start values (initialization mode)"
-                rest = apply_start_values(inst.fmu, md_of[c.role], pending[c.role],
+                rest = apply_start_values(inst.fmu, inst.itf.md, pending[c.role],
                                           settable=settable_in_initialization_mode)
                 if rest:
                     raise SystemError_(f"component '{c.role}': could not set start "
@@ -424,19 +420,11 @@ def run_system(system: System, options: RunOptions,
             t = k * tick_ns / NS_PER_S
             t_c = c_double(t)
             for inst, do_step, comp, h_c in schedule[k % hyper]:
-                for fn, vr, n, val, plan in inst.sets:
-                    for d, src, s in plan:
-                        val[d] = src[s]
-                    st = fn(comp, vr, n, val)
-                    if st:
-                        _status_fail(inst, st, "set inputs", t, stop_on_warning)
+                _set_inputs(inst, t, stop_on_warning)
                 st = do_step(comp, t_c, h_c, 1)
                 if st:
                     _status_fail(inst, st, "doStep", t, stop_on_warning)
-                for fn, vr, n, val in inst.gets:
-                    st = fn(comp, vr, n, val)
-                    if st:
-                        _status_fail(inst, st, "get outputs", t, stop_on_warning)
+                _get_outputs(inst, t, stop_on_warning)
             k += 1
             rows_r[k] = rbuf
             rows_i[k] = ibuf
@@ -535,22 +523,26 @@ def _status_fail(inst: _Instance, st: int, what: str, t: float, stop_on_warning:
     raise _StepFailure(inst.role, f"{what} returned {name} at t={t:g} s", st)
 
 
-def _get_outputs(inst: _Instance, t: float) -> None:
+def _get_outputs(inst: _Instance, t: float, stop_on_warning: bool = False) -> None:
+    """Every output of `inst` into the shared buffers (one call per type)."""
     comp = inst.comp
     for fn, vr, n, val in inst.gets:
         st = fn(comp, vr, n, val)
         if st:
-            _status_fail(inst, st, "get outputs", t, False)
+            _status_fail(inst, st, "get outputs", t, stop_on_warning)
 
 
-def _set_inputs(inst: _Instance, t: float) -> None:
+def _set_inputs(inst: _Instance, t: float, stop_on_warning: bool = False) -> None:
+    """Copy the connected outputs into `inst`'s inputs (one call per type). During
+    initialisation a Warning never stops (stop_on_warning False); in the loop the run's
+    option decides."""
     comp = inst.comp
     for fn, vr, n, val, plan in inst.sets:
         for d, src, s in plan:
             val[d] = src[s]
         st = fn(comp, vr, n, val)
         if st:
-            _status_fail(inst, st, "set inputs", t, False)
+            _status_fail(inst, st, "set inputs", t, stop_on_warning)
 
 
 _OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,

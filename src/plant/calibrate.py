@@ -87,6 +87,10 @@ def _turn_analysis(p: PlantParams, tgt: dict, guess=None):
     return t, lm, named, dec
 
 
+#: residuals of the climbing-turn section: trim 1, control margins 3, modes 9 (checked below)
+_N_TURN = 13
+
+
 def residuals(p: PlantParams, spec: CalibrationSpec, prob: _Problem | None = None,
               theta=None) -> np.ndarray:
     st, tu = spec.straight, spec.turn
@@ -99,10 +103,12 @@ def residuals(p: PlantParams, spec: CalibrationSpec, prob: _Problem | None = Non
     r += [d[S.U] / 0.01, d[S.V] / 0.01, d[S.W] / 0.01,
           d[S.P] / 0.1, d[S.Q] / 0.1, d[S.R] / 0.1]
     # 2. the climbing turn of the paper's open-loop table
+    with_prior = prob is not None and theta is not None
+    n_straight = len(r)
     try:
         t, lm, named, dec = _turn_analysis(p, tu)
     except (TrimError, np.linalg.LinAlgError):
-        return np.full(len(r) + 12 + (len(theta) if theta is not None else 0), 1e3)
+        return np.full(n_straight + _N_TURN + (len(theta) if with_prior else 0), 1e3)
     r.append(t.residual / 1e-4)
     m = tu["control_margin"]
     for v, lo, hi in ((t.elevator, p.elevator_min, p.elevator_max),
@@ -131,7 +137,8 @@ def residuals(p: PlantParams, spec: CalibrationSpec, prob: _Problem | None = Non
     r.append(max(0.0, tu["dutch_roll_min_zeta"] - (dr.zeta if dr else -1.0)) / 0.02)
     dspiral = dec.get("spiral")
     r.append(max(0.0, (dspiral.eig.real if dspiral else 0.0) - tu["decoupled_spiral_max"]) / 0.05)
-    if prob is not None and theta is not None:
+    assert len(r) == n_straight + _N_TURN  # the failure branch above returns as many
+    if with_prior:
         r += list(spec.prior_weight * (np.asarray(theta) - prob.x0) / prob.half)
     return np.asarray(r, dtype=float)
 

@@ -23,7 +23,9 @@ These propeller effects are the longitudinal/lateral coupling the paper names.
 Servos: delta'' = wn^2 (sat(delta_cmd) - delta) - 2 zeta wn delta' (paper: s^2 + 72.22 s + 2367).
 Commands are saturated at the actuator limits; thrust acts without lag.
 
-`derivatives(t, x, u, params)` is pure (no FMI) and uses scalar `math` for speed.
+The hot path is `Compiled` (scalar `math` closures, one per parameter set; `plant.kernel`
+translates them to C); `derivatives(t, x, u, params)` is its pure python-control-style
+wrapper (no FMI).
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ import numpy as np
 from plant.params import PlantParams
 from plant.state import N_STATES, I, S
 
-__all__ = ["derivatives", "derivatives_list", "airframe_derivatives", "air_data",
-           "forces_moments", "outputs", "saturate_inputs", "at_limits", "Inertia",
+__all__ = ["derivatives", "airframe_derivatives", "air_data",
+           "forces_moments", "saturate_inputs", "at_limits", "Inertia",
            "side_force_coefficient", "compiled"]
 
 _TWO_PI = 2.0 * math.pi
@@ -45,12 +47,12 @@ _TWO_PI = 2.0 * math.pi
 class Inertia:
     """Precomputed Gamma terms of the rotational equations (Beard & McLain eq. 3.13)."""
 
-    __slots__ = ("ixx", "iyy", "izz", "ixz", "g1", "g2", "g3", "g4", "g5", "g6", "g7", "g8")
+    __slots__ = ("iyy", "g1", "g2", "g3", "g4", "g5", "g6", "g7", "g8")
 
     def __init__(self, p: PlantParams):
         ixx, iyy, izz, ixz = p.inertia
         gam = ixx * izz - ixz * ixz
-        self.ixx, self.iyy, self.izz, self.ixz = ixx, iyy, izz, ixz
+        self.iyy = iyy  # kg m^2
         self.g1 = ixz * (ixx - iyy + izz) / gam
         self.g2 = (izz * (izz - iyy) + ixz * ixz) / gam
         self.g3 = izz / gam
@@ -64,6 +66,11 @@ class Inertia:
 def air_data(u: float, v: float, w: float, phi: float, theta: float, psi: float,
              wn: float, we: float, wd: float) -> tuple[float, float, float, float, float, float]:
     """Air-relative body velocity and (Va [m/s], alpha [rad], beta [rad]).
+
+    u, v, w: body velocity relative to NED, expressed in body axes [m/s]; phi, theta, psi:
+    3-2-1 Euler angles [rad]; wn, we, wd: steady wind relative to NED, expressed in NED
+    [m/s]. The same arithmetic as the start of `Compiled.rhs` (which stays self-contained
+    for the C translation).
 
     Returns (ur, vr, wr, Va, alpha, beta).
     """
@@ -91,10 +98,10 @@ class Compiled:
     already saturated, wind relative to NED expressed in NED [m/s]).
     """
 
-    __slots__ = ("fm", "rhs", "inertia")
+    __slots__ = ("fm", "rhs")
 
     def __init__(self, p: PlantParams):
-        k = self.inertia = Inertia(p)
+        k = Inertia(p)
         cos, sin, sqrt, exp, atan2, asin = (math.cos, math.sin, math.sqrt, math.exp,
                                             math.atan2, math.asin)
         # propeller: T = rho D^4 (ct0 n^2 + ct1 (V/D) n) -> n [rev/s]; Q = rho n^2 D^5 C_P/2pi
@@ -298,21 +305,8 @@ def derivatives(t: float, x, u, params: PlantParams) -> np.ndarray:
 
     No direct feedthrough; commands are saturated at the actuator limits.
     """
-    return np.array(derivatives_list(t, x, u, params))
-
-
-def derivatives_list(t: float, x, u, p: PlantParams) -> list[float]:
-    """As `derivatives`, returning a Python list."""
-    de_cmd, dr_cmd, thrust = saturate_inputs(u, p)
-    return list(compiled(p).rhs(*x, de_cmd, dr_cmd, thrust, u[3], u[4], u[5]))
-
-
-def outputs(x, u, params: PlantParams) -> dict[str, float]:
-    """Air data and applied controls: airspeed [m/s], alpha, beta [rad], thrust [N]."""
-    _, _, _, va, alpha, beta = air_data(x[S.U], x[S.V], x[S.W], x[S.PHI], x[S.THETA],
-                                        x[S.PSI], u[I.WIND_N], u[I.WIND_E], u[I.WIND_D])
-    _, _, thrust = saturate_inputs(u, params)
-    return {"airspeed": va, "alpha": alpha, "beta": beta, "thrust": thrust}
+    de_cmd, dr_cmd, thrust = saturate_inputs(u, params)
+    return np.array(compiled(params).rhs(*x, de_cmd, dr_cmd, thrust, u[3], u[4], u[5]))
 
 
 assert N_STATES == 16 and (S.U, S.PSI, S.DE, S.DR_DOT) == (0, 9, 12, 15)

@@ -19,35 +19,35 @@ from fmikit.errors import InputError
 from plant.dynamics import air_data, at_limits, saturate_inputs
 from plant.integrate import advance_sampled, uses_kernel
 from plant.params import load_params
-from plant.state import N_STATES, S
+from plant.state import N_STATES, STATE_UNITS, S
 
-__all__ = ["MavPlantSlave", "PAPER_INITIAL"]
+__all__ = ["MavPlantSlave", "PAPER_INITIAL", "DEFAULT_GPS_PERIOD", "DEFAULT_SUBSTEP"]
 
 #: paper, table "Initial conditions used for the non-linear simulation", at 20 m altitude
 PAPER_INITIAL = {"u": 7.78, "v": -0.43, "w": 1.81, "p": 0.0, "q": 0.0, "r": 0.0,
                  "phi": -0.0361, "theta": 0.2304, "psi": 0.0, "north": 0.0, "east": 0.0,
                  "h": 20.0, "elevator": -0.2592, "rudder": 0.1255}
 
-_INIT_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
-               "phi": "rad", "theta": "rad", "psi": "rad", "north": "m", "east": "m",
-               "h": "m", "elevator": "rad", "rudder": "rad"}
-_SLOT = {"u": S.U, "v": S.V, "w": S.W, "p": S.P, "q": S.Q, "r": S.R, "phi": S.PHI,
-         "theta": S.THETA, "psi": S.PSI, "north": S.NORTH, "east": S.EAST, "h": S.H,
-         "elevator": S.DE, "rudder": S.DR}
-_STATE_OUTPUTS = (("north", S.NORTH, "m", "position north of home, NED"),
-                  ("east", S.EAST, "m", "position east of home, NED"),
-                  ("h", S.H, "m", "altitude above home (= -down)"),
-                  ("u", S.U, "m/s", "body-x velocity relative to NED, body axes"),
-                  ("v", S.V, "m/s", "body-y velocity relative to NED, body axes"),
-                  ("w", S.W, "m/s", "body-z velocity relative to NED, body axes"),
-                  ("p", S.P, "rad/s", "roll rate, body axes"),
-                  ("q", S.Q, "rad/s", "pitch rate, body axes"),
-                  ("r", S.R, "rad/s", "yaw rate, body axes"),
-                  ("phi", S.PHI, "rad", "roll angle, 3-2-1 Euler"),
-                  ("theta", S.THETA, "rad", "pitch angle, 3-2-1 Euler"),
-                  ("psi", S.PSI, "rad", "yaw angle, 3-2-1 Euler, clockwise from north"),
-                  ("elevator", S.DE, "rad", "elevator servo position"),
-                  ("rudder", S.DR, "rad", "rudder servo position (positive: nose right)"))
+_STATE_OUTPUTS = (("north", S.NORTH, "position north of home, NED"),
+                  ("east", S.EAST, "position east of home, NED"),
+                  ("h", S.H, "altitude above home (= -down)"),
+                  ("u", S.U, "body-x velocity relative to NED, body axes"),
+                  ("v", S.V, "body-y velocity relative to NED, body axes"),
+                  ("w", S.W, "body-z velocity relative to NED, body axes"),
+                  ("p", S.P, "roll rate, body axes"),
+                  ("q", S.Q, "pitch rate, body axes"),
+                  ("r", S.R, "yaw rate, body axes"),
+                  ("phi", S.PHI, "roll angle, 3-2-1 Euler"),
+                  ("theta", S.THETA, "pitch angle, 3-2-1 Euler"),
+                  ("psi", S.PSI, "yaw angle, 3-2-1 Euler, clockwise from north"),
+                  ("elevator", S.DE, "elevator servo position"),
+                  ("rudder", S.DR, "rudder servo position (positive: nose right)"))
+#: GPS sample period [s]: the paper's 1 Hz GPS
+DEFAULT_GPS_PERIOD = 1.0
+#: RK4 substep, at most [s]: within 5e-5 of each signal's scale of DOP853 (tests/test_plant.py)
+DEFAULT_SUBSTEP = 0.005
+#: init_<name> parameter -> state slot (the state outputs are the initialisable states)
+_SLOT = {name: slot for name, slot, _desc in _STATE_OUTPUTS}
 
 
 class MavPlantSlave(MavFmuBase):
@@ -70,8 +70,8 @@ class MavPlantSlave(MavFmuBase):
         for name in ("wind_north", "wind_east", "wind_down"):
             self.add_real(name, "input", "m/s", f"steady wind {name[5:]}, relative to NED",
                           start=0.0)
-        for name, _slot, unit, desc in _STATE_OUTPUTS:
-            self.add_real(name, "output", unit, desc, start=PAPER_INITIAL[name])
+        for name, slot, desc in _STATE_OUTPUTS:
+            self.add_real(name, "output", STATE_UNITS[slot], desc, start=PAPER_INITIAL[name])
         self.add_real("airspeed", "output", "m/s", "airspeed Va", start=8.0)
         self.add_real("alpha", "output", "rad", "angle of attack", start=0.2286)
         self.add_real("beta", "output", "rad", "sideslip angle", start=-0.0532)
@@ -82,12 +82,13 @@ class MavPlantSlave(MavFmuBase):
             self.add_real(f"sat_time_{name}", "output", "s",
                           f"time with the {name} command at or beyond its limit", start=0.0)
         for key, value in PAPER_INITIAL.items():
-            self.add_real(f"init_{key}", "parameter", _INIT_UNITS[key],
+            self.add_real(f"init_{key}", "parameter", STATE_UNITS[_SLOT[key]],
                           f"initial {key} (default: the paper's initial conditions)",
                           start=value)
-        self.add_real("gps_period", "parameter", "s", "GPS sample period", start=1.0)
+        self.add_real("gps_period", "parameter", "s", "GPS sample period",
+                      start=DEFAULT_GPS_PERIOD)
         self.add_real("substep", "parameter", "s", "RK4 integration substep (at most)",
-                      start=0.005)
+                      start=DEFAULT_SUBSTEP)
         self.add_integer("compiled_kernel", "calculatedParameter",
                          "1: the compiled RK4 kernel shipped in the FMU runs; 0: the "
                          "Python stepper (no kernel for this platform; same results)",
@@ -160,7 +161,7 @@ class MavPlantSlave(MavFmuBase):
 
     def _publish(self, u) -> None:
         x = self._x
-        for name, slot, _unit, _desc in _STATE_OUTPUTS:
+        for name, slot, _desc in _STATE_OUTPUTS:
             setattr(self, name, x[slot])
         _, _, _, va, alpha, beta = air_data(x[S.U], x[S.V], x[S.W], x[S.PHI], x[S.THETA],
                                             x[S.PSI], u[3], u[4], u[5])

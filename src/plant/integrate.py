@@ -9,7 +9,7 @@ The stepper is generated once per parameter set (`_stepper`): the 16 states are 
 variables and the stage vectors tuples, so no list is built between the four stages of
 the hot path (about 1.8 x faster than list arithmetic, identical to round-off).
 
-`advance` (and with it `rk4_step` and `integrate`) runs the compiled translation of the
+`advance` (and with it `integrate` and `advance_sampled`) runs the compiled translation of the
 same equations and the same RK4 (`plant.kernel`) when a library is available, about 15 x
 faster and bit-identical; otherwise this generated Python stepper.
 """
@@ -23,7 +23,7 @@ from plant.kernel import kernel_for
 from plant.params import PlantParams
 from plant.state import S
 
-__all__ = ["advance", "advance_sampled", "rk4_step", "integrate", "substeps_for",
+__all__ = ["advance", "advance_sampled", "integrate", "python_step", "substeps_for",
            "uses_kernel"]
 
 _X = tuple(f"x{int(s)}" for s in S)  # local names of the state slots, in slot order
@@ -31,9 +31,9 @@ _X = tuple(f"x{int(s)}" for s in S)  # local names of the state slots, in slot o
 
 def _generate() -> str:
     xs = ", ".join(_X)
-    lines = ["def rk4(x, u, h):",
-             "    de_c, dr_c, th = sat(u, p)",
-             "    wn, we, wd = u[3], u[4], u[5]",
+    # inputs: the saturated commands and the wind, held over the step (saturated once per
+    # step by the caller, not once per substep)
+    lines = ["def rk4(x, de_c, dr_c, th, wn, we, wd, h):",
              f"    {xs} = x",
              "    hh = 0.5 * h",
              f"    k1 = f({xs}, de_c, dr_c, th, wn, we, wd)"]
@@ -55,7 +55,7 @@ def _stepper(p: PlantParams):
     try:
         return p.__dict__["_rk4"]
     except KeyError:
-        ns = {"f": compiled(p).rhs, "sat": saturate_inputs, "p": p}
+        ns = {"f": compiled(p).rhs}
         exec(compile(_SOURCE, "<plant.integrate rk4>", "exec"), ns)  # fixed text, see above
         object.__setattr__(p, "_rk4", ns["rk4"])  # a cache, not a parameter
         return ns["rk4"]
@@ -67,15 +67,16 @@ def advance(x, u, h: float, n: int, p: PlantParams, allow_compile: bool = True) 
     Compiled (`plant.kernel`) when a library is available for this platform; with
     `allow_compile` (host processes) one is built on first use if a C compiler is there.
     """
+    de, dr, th = saturate_inputs(u, p)
+    inputs = (de, dr, th, u[3], u[4], u[5])
     k = kernel_for(p, allow_compile)
     if k is not None:
-        de, dr, th = saturate_inputs(u, p)
-        return k.advance(x, (de, dr, th, u[3], u[4], u[5]), h, n)
+        return k.advance(x, inputs, h, n)
     step = _stepper(p)
     x = list(x)
     try:
         for _ in range(n):
-            x = step(x, u, h)
+            x = step(x, *inputs, h)
     except (ValueError, ZeroDivisionError, OverflowError):
         # a state gone non-finite: math raises (cos(inf), x / 0) where C gives inf/NaN;
         # return NaN like the kernel so every caller reports "became non-finite" the same
@@ -89,18 +90,10 @@ def uses_kernel(p: PlantParams, allow_compile: bool = True) -> str | None:
     return None if k is None else str(k.path)
 
 
-def rk4_step(x, u, h: float, p: PlantParams, t: float = 0.0) -> list[float]:
-    """One RK4 step of length h [s] from state x (16 values) with held inputs u.
-
-    The model is autonomous (no explicit time dependence), so t is accepted for the
-    (t, x, u, params) convention only.
-    """
-    return advance(x, u, h, 1, p)
-
-
 def python_step(x, u, h: float, p: PlantParams) -> list[float]:
     """One RK4 step with the Python stepper, whatever kernel is available (reference)."""
-    return _stepper(p)(x, u, h)
+    de, dr, th = saturate_inputs(u, p)
+    return _stepper(p)(x, de, dr, th, u[3], u[4], u[5], h)
 
 
 def substeps_for(dt: float, substep: float) -> int:

@@ -48,7 +48,7 @@ from pathlib import Path
 
 from plant import dynamics
 from plant.params import PlantParams, load_params
-from plant.state import N_STATES
+from plant.state import N_INPUTS, N_STATES  # inputs: saturated commands and the wind
 
 __all__ = ["Kernel", "KernelError", "build_native", "c_source", "compile_kernel",
            "library_name", "load", "kernel_for", "native_dir", "source_hashes"]
@@ -59,7 +59,7 @@ _FUNCTIONS = ("rotor", "fm", "rhs")  # translation order: callees first
 _MATH = {math.cos: "cos", math.sin: "sin", math.sqrt: "sqrt", math.exp: "exp",
          math.atan2: "atan2", math.asin: "asin"}
 _CFLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared")
-N_INPUTS = 6  # saturated elevator, rudder [rad], thrust [N]; wind N, E, D [m/s]
+_BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 
 
 class KernelError(RuntimeError):
@@ -79,13 +79,11 @@ class _Translator:
         self.locals: list[str] = []
         self.tmp = 0
         self.n_out = 0
-        self.filename, self.line0 = "dynamics.py", 0  # where the parsed text starts
 
     # names
     def _err(self, node, what: str) -> KernelError:
         line = getattr(node, "lineno", None)
-        where = (f"{self.filename}:{line + self.line0}" if line is not None
-                 else self.filename)
+        where = f"dynamics.py:{line}" if line is not None else "dynamics.py"
         return KernelError(f"plant.kernel: cannot translate {what} in {self.name}() "
                            f"({where})")
 
@@ -112,8 +110,7 @@ class _Translator:
         if isinstance(node, ast.Name):
             return self._name(node)
         if isinstance(node, ast.BinOp):
-            ops = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
-            op = ops.get(type(node.op))
+            op = _BINOPS.get(type(node.op))
             if op is None:
                 raise self._err(node, f"the operator {type(node.op).__name__}")
             return f"({self.expr(node.left)} {op} {self.expr(node.right)})"
@@ -186,8 +183,7 @@ class _Translator:
                 lines += self.stmts(node.orelse, ind + "    ")
             return lines + [f"{ind}}}"]
         if isinstance(node, ast.AugAssign) and isinstance(node.target, ast.Name):
-            ops = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
-            op = ops.get(type(node.op))
+            op = _BINOPS.get(type(node.op))
             if op is None or node.target.id not in self.locals + self.args:
                 raise self._err(node, "this augmented assignment")
             v = f"v_{node.target.id}"
@@ -281,9 +277,9 @@ def _hashes(sources: dict[str, bytes]) -> dict[str, str]:
 _IMPORTED = _read_sources(Path(__file__).resolve().parent)
 
 
-def _function_trees() -> tuple[dict[str, ast.FunctionDef], int]:
+def _function_trees() -> dict[str, ast.FunctionDef]:
     """The nested functions of Compiled.__init__, parsed from the imported dynamics.py
-    bytes; and the line offset of that text (0: the whole file is parsed)."""
+    bytes (the whole file, so node line numbers are the file's)."""
     tree = ast.parse(_IMPORTED["dynamics.py"].decode("utf-8"))
     cls = next((n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "Compiled"),
                None)
@@ -296,7 +292,7 @@ def _function_trees() -> tuple[dict[str, ast.FunctionDef], int]:
     missing = set(_FUNCTIONS) - set(found)
     if missing:
         raise KernelError(f"plant.kernel: Compiled.__init__ has no function(s) {sorted(missing)}")
-    return found, 0
+    return found
 
 
 def _closures(c: dynamics.Compiled) -> dict[str, object]:
@@ -327,11 +323,10 @@ def _plan(c: dynamics.Compiled):
     consts = sorted(k for k, v in values.items()
                     if isinstance(v, (int, float)) and not isinstance(v, bool))
     index = {k: i for i, k in enumerate(consts)}
-    trees, line0 = _function_trees()
+    trees = _function_trees()
     parts, tuple_fns, scalar_fns = [], {}, set()
     for name in _FUNCTIONS:
         tr = _Translator(fns[name], index, tuple_fns)
-        tr.line0 = line0
         text = tr.translate(trees[name], math_names, scalar_fns)
         if tr.n_out:
             tuple_fns[name] = tr.n_out

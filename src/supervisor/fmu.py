@@ -48,7 +48,7 @@ class WaypointSupervisorSlave(MavFmuBase):
 
     description = ("Waypoint supervisor, Algorithm I of Harikumar et al.: guidance geometry "
                    "(rho, range, miss distance), roll-hold/IGC mode, waypoint switching")
-    default_step_size = 0.02
+    default_step_size = _DEFAULTS.sample_period  # s
     early_outputs = True  # initial outputs readable in initialization mode
     can_handle_variable_step = True
 
@@ -132,9 +132,13 @@ class WaypointSupervisorSlave(MavFmuBase):
     def setup(self, t0: float) -> None:
         self._t0 = float(t0)
 
-    def exit_initialization(self) -> None:
+    def _configure(self) -> None:
+        """Parameters (from the FMU variables) and the sample clock they define."""
         self._params = self._build_params()
         self._clock = SampleClock(self._params.sample_period)
+
+    def exit_initialization(self) -> None:
+        self._configure()
         self._state = initial_state(self._params, self._inputs())
         self._publish(self._t0)
 
@@ -154,7 +158,6 @@ class WaypointSupervisorSlave(MavFmuBase):
 
     def restore(self, state: dict) -> None:
         self._t0 = float(state["t0"])
-        self._params = self._build_params()
-        self._clock = SampleClock(self._params.sample_period)
+        self._configure()
         self._state = SupervisorState.from_dict(
             {k: _decode(v) for k, v in state["state"].items()})

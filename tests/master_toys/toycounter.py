@@ -16,7 +16,7 @@ class ToyCounter(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.count = 0
-        self.limit = 1000000
+        self.limit = 1000000  # steps; never reached unless a test sets a smaller limit
         self.t_seen = -1.0
         self.h_seen = 0.0
         self.done = False

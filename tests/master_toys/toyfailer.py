@@ -20,7 +20,7 @@ class ToyFailer(Fmi2Slave):
         self.register_variable(Real("y", causality=Fmi2Causality.output))
 
     def do_step(self, current_time, step_size):
-        if current_time >= self.fail_time - 1e-12:
+        if current_time >= self.fail_time - 1e-12:  # [s]: float tolerance on t_k = k h
             self.log(f"toy failure: rotor fell off at t={current_time:g} s",
                      Fmi2Status.error)
             return False
