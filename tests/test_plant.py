@@ -192,3 +192,30 @@ def test_open_loop_from_paper_initial_conditions_spirals_out():
             break
     assert t_dev is not None and t_dev >= 0.5
     assert t_bank is not None and x[S.THETA] < x0[S.THETA]  # spiral dive: nose drops
+
+
+def test_air_data_is_the_wind_triangle_in_body_axes():
+    """Reference: v_air = v_body - R_nb(phi, theta, psi) w_ned with the 3-2-1 rotation from
+    NED to FRD body axes (independent numpy matrices); Va = |v_air|, alpha = atan2(w, u),
+    beta = asin(v / Va)."""
+    from plant.dynamics import air_data
+
+    def rot(phi, theta, psi):  # NED -> body, 3-2-1
+        cz, sz, cy, sy, cx, sx = (np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta),
+                                  np.cos(phi), np.sin(phi))
+        rz = np.array([[cz, sz, 0], [-sz, cz, 0], [0, 0, 1]])
+        ry = np.array([[cy, 0, -sy], [0, 1, 0], [sy, 0, cy]])
+        rx = np.array([[1, 0, 0], [0, cx, sx], [0, -sx, cx]])
+        return rx @ ry @ rz
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        vb = rng.normal([8.0, 0.0, 1.0], [2.0, 1.0, 1.0])  # m/s, body axes
+        phi, theta, psi = rng.uniform(-1.0, 1.0), rng.uniform(-0.8, 0.8), rng.uniform(-3, 3)
+        wind = rng.normal(0.0, 2.0, 3)  # m/s, NED
+        ur, vr, wr, va, alpha, beta = air_data(*vb, phi, theta, psi, *wind)
+        ref = vb - rot(phi, theta, psi) @ wind
+        np.testing.assert_allclose([ur, vr, wr], ref, rtol=0, atol=1e-12)
+        assert va == pytest.approx(np.linalg.norm(ref), abs=1e-12)
+        assert alpha == pytest.approx(np.arctan2(ref[2], ref[0]), abs=1e-12)
+        assert beta == pytest.approx(np.arcsin(ref[1] / np.linalg.norm(ref)), abs=1e-12)

@@ -27,6 +27,7 @@ import numpy as np
 from controller.gains import SAMPLE_PERIOD, load_gain_file
 from controller.law import LawInput, LawParams, initial_state, update
 from fmikit.base import MavFmuBase, SampleClock
+from plant.paper import INITIAL_ALTITUDE
 
 __all__ = ["IgcControllerSlave"]
 
@@ -60,8 +61,8 @@ class IgcControllerSlave(MavFmuBase):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         for name, unit, desc in _INPUTS:
-            self.add_real(name, "input", unit, desc, start=20.0 if name in ("h", "h_ref")
-                          else 0.0)
+            self.add_real(name, "input", unit, desc,
+                          start=INITIAL_ALTITUDE if name in ("h", "h_ref") else 0.0)
         self.add_integer("mode", "input", "0 = IGC, 1 = roll-hold (from the supervisor)",
                          start=0)
         self.add_real("elevator_cmd", "output", "rad",

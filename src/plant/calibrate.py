@@ -32,8 +32,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from plant.dynamics import airframe_derivatives
-from plant.linearize import linearize
-from plant.modes import LAT, name_modes
+from plant.linearize import open_loop_modes
 from plant.params import PlantParams, dump_params_toml, load_params
 from plant.state import S
 from plant.trim import TrimError, trim, trim_state
@@ -81,10 +80,7 @@ class _Problem:
 def _turn_analysis(p: PlantParams, tgt: dict, guess=None):
     t = trim(p, tgt["airspeed"], tgt["turn_rate"], tgt["climb_rate"], enforce_limits=False,
              guess=guess)
-    lm = linearize(p, t)
-    named = name_modes(lm.A, lm.states, {"altitude": ("h",)})
-    dec = name_modes(lm.A22, LAT)
-    return t, lm, named, dec
+    return (t, *open_loop_modes(p, t))
 
 
 #: residuals of the climbing-turn section: trim 1, control margins 3, modes 9 (checked below)

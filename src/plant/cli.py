@@ -7,14 +7,11 @@ import json
 import math
 
 from fmikit.errors import InputError
+from plant.paper import PAPER_TRIM  # re-exported: the trim table beside the modes table
 
 __all__ = ["add_arguments_trim", "run_trim", "add_arguments_modes", "run_modes",
            "PAPER_TRIM", "PAPER_OPEN_LOOP", "open_loop_report", "finite_arg"]
 
-#: paper, table "Initial conditions used for the non-linear simulation" (straight level, 8 m/s)
-PAPER_TRIM = {"airspeed": 8.0, "alpha": 0.2286, "beta": -0.0532, "theta": 0.2304,
-              "phi": -0.0361, "elevator": -0.2592, "rudder": 0.1255, "thrust": 0.231,
-              "u": 7.78, "v": -0.43, "w": 1.81}
 #: paper, table "Poles of linear state space model - IGC framework" (8 m/s, 0.8 rad/s, 1 m/s)
 PAPER_OPEN_LOOP = {"short_period": {"wn": 35.6, "zeta": 0.285},
                    "phugoid": {"wn": 1.15, "zeta": 0.219},
@@ -103,11 +100,9 @@ def add_arguments_modes(p: argparse.ArgumentParser) -> None:
 
 def open_loop_report(params, t) -> dict:
     """The modes of the coupled A_c and the decoupled A22 spiral, keyed as `modes --json`."""
-    from plant.linearize import linearize
-    from plant.modes import LAT, name_modes
-    lm = linearize(params, t)
-    named = name_modes(lm.A, lm.states, {"altitude": ("h",)})
-    dec = name_modes(lm.A22, LAT)
+    from plant.linearize import open_loop_modes
+
+    _lm, named, dec = open_loop_modes(params, t)
     out: dict = {}
     for k in ("short_period", "phugoid", "dutch_roll"):
         m = named.get(k)

@@ -237,12 +237,7 @@ class Compiled:
 
 def compiled(p: PlantParams) -> Compiled:
     """The compiled model of `p`, built once and kept on the (frozen) parameter object."""
-    try:
-        return p.__dict__["_compiled"]
-    except KeyError:
-        c = Compiled(p)
-        object.__setattr__(p, "_compiled", c)  # a cache, not a parameter
-        return c
+    return p.derived("_compiled", Compiled)
 
 
 def forces_moments(va: float, alpha: float, beta: float, p_rate: float, q_rate: float,

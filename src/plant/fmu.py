@@ -18,15 +18,19 @@ from fmikit.base import MavFmuBase
 from fmikit.errors import InputError
 from plant.dynamics import air_data, at_limits, saturate_inputs
 from plant.integrate import advance_sampled, uses_kernel
+from plant.paper import INITIAL_ALTITUDE, PAPER_TRIM
 from plant.params import load_params
 from plant.state import N_STATES, STATE_UNITS, S
 
 __all__ = ["MavPlantSlave", "PAPER_INITIAL", "DEFAULT_GPS_PERIOD", "DEFAULT_SUBSTEP"]
 
-#: paper, table "Initial conditions used for the non-linear simulation", at 20 m altitude
-PAPER_INITIAL = {"u": 7.78, "v": -0.43, "w": 1.81, "p": 0.0, "q": 0.0, "r": 0.0,
-                 "phi": -0.0361, "theta": 0.2304, "psi": 0.0, "north": 0.0, "east": 0.0,
-                 "h": 20.0, "elevator": -0.2592, "rudder": 0.1255}
+#: paper, table "Initial conditions used for the non-linear simulation" (plant.paper), at
+#: the missions' 20 m; rates, heading and position zero
+PAPER_INITIAL = {"u": PAPER_TRIM["u"], "v": PAPER_TRIM["v"], "w": PAPER_TRIM["w"],
+                 "p": 0.0, "q": 0.0, "r": 0.0, "phi": PAPER_TRIM["phi"],
+                 "theta": PAPER_TRIM["theta"], "psi": 0.0, "north": 0.0, "east": 0.0,
+                 "h": INITIAL_ALTITUDE, "elevator": PAPER_TRIM["elevator"],
+                 "rudder": PAPER_TRIM["rudder"]}
 
 _STATE_OUTPUTS = (("north", S.NORTH, "position north of home, NED"),
                   ("east", S.EAST, "position east of home, NED"),
@@ -65,17 +69,17 @@ class MavPlantSlave(MavFmuBase):
         for name, unit, desc in (("elevator_cmd", "rad", "elevator servo command"),
                                  ("rudder_cmd", "rad", "rudder servo command (+ nose right)"),
                                  ("thrust_cmd", "N", "thrust command")):
-            self.add_real(name, "input", unit, desc, start=PAPER_INITIAL.get(
-                name[:-4], 0.231 if name == "thrust_cmd" else 0.0))
+            self.add_real(name, "input", unit, desc, start=PAPER_TRIM[name[:-4]])
         for name in ("wind_north", "wind_east", "wind_down"):
             self.add_real(name, "input", "m/s", f"steady wind {name[5:]}, relative to NED",
                           start=0.0)
         for name, slot, desc in _STATE_OUTPUTS:
             self.add_real(name, "output", STATE_UNITS[slot], desc, start=PAPER_INITIAL[name])
-        self.add_real("airspeed", "output", "m/s", "airspeed Va", start=8.0)
-        self.add_real("alpha", "output", "rad", "angle of attack", start=0.2286)
-        self.add_real("beta", "output", "rad", "sideslip angle", start=-0.0532)
-        self.add_real("thrust", "output", "N", "applied (saturated) thrust", start=0.231)
+        self.add_real("airspeed", "output", "m/s", "airspeed Va", start=PAPER_TRIM["airspeed"])
+        self.add_real("alpha", "output", "rad", "angle of attack", start=PAPER_TRIM["alpha"])
+        self.add_real("beta", "output", "rad", "sideslip angle", start=PAPER_TRIM["beta"])
+        self.add_real("thrust", "output", "N", "applied (saturated) thrust",
+                      start=PAPER_TRIM["thrust"])
         self.add_real("gps_north", "output", "m", "GPS north, held between fixes", start=0.0)
         self.add_real("gps_east", "output", "m", "GPS east, held between fixes", start=0.0)
         for name in ("elevator", "rudder", "thrust"):

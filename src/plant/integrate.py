@@ -52,13 +52,13 @@ _SOURCE = _generate()
 
 def _stepper(p: PlantParams):
     """The generated RK4 step for `p`, kept on the (frozen) parameter object."""
-    try:
-        return p.__dict__["_rk4"]
-    except KeyError:
-        ns = {"f": compiled(p).rhs}
-        exec(compile(_SOURCE, "<plant.integrate rk4>", "exec"), ns)  # fixed text, see above
-        object.__setattr__(p, "_rk4", ns["rk4"])  # a cache, not a parameter
-        return ns["rk4"]
+    return p.derived("_rk4", _build_stepper)
+
+
+def _build_stepper(p: PlantParams):
+    ns = {"f": compiled(p).rhs}
+    exec(compile(_SOURCE, "<plant.integrate rk4>", "exec"), ns)  # fixed text, see above
+    return ns["rk4"]
 
 
 def advance(x, u, h: float, n: int, p: PlantParams, allow_compile: bool = True) -> list[float]:

@@ -561,17 +561,16 @@ _LOADED: dict[bool, object] = {}
 
 def kernel_for(p: PlantParams, allow_compile: bool = True) -> Kernel | None:
     """The compiled stepper for `p` (cached on the frozen parameter object), or None."""
-    cache = p.__dict__.get("_kernel")
-    if cache is None:
-        cache = {}
-        object.__setattr__(p, "_kernel", cache)  # a cache, not a parameter
-    try:
-        return cache[allow_compile]
-    except KeyError:
-        pass
+    return p.derived(*_DERIVED[allow_compile])
+
+
+def _build_kernel(p: PlantParams, allow_compile: bool) -> Kernel | None:
     if allow_compile not in _LOADED:
         _LOADED[allow_compile] = load(allow_compile)
     found = _LOADED[allow_compile]
-    k = None if found is None else Kernel(found[0], found[1], found[2], dynamics.compiled(p))
-    cache[allow_compile] = k
-    return k
+    return None if found is None else Kernel(*found, dynamics.compiled(p))
+
+
+#: allow_compile -> (cache key on PlantParams, builder)
+_DERIVED = {flag: (f"_kernel_{flag}", functools.partial(_build_kernel, allow_compile=flag))
+            for flag in (False, True)}

@@ -17,7 +17,7 @@ from plant.params import PlantParams
 from plant.state import PAPER_STATES
 from plant.trim import TrimResult
 
-__all__ = ["LinearModel", "linearize", "STATE_NAMES", "INPUT_NAMES", "N_LON"]
+__all__ = ["LinearModel", "linearize", "open_loop_modes", "STATE_NAMES", "INPUT_NAMES", "N_LON"]
 
 STATE_NAMES = ("u", "w", "q", "theta", "h", "v", "p", "r", "phi")
 INPUT_NAMES = ("elevator", "rudder", "thrust")
@@ -79,3 +79,12 @@ def linearize(params: PlantParams, trim: TrimResult, step: float = 1e-6) -> Line
         e[j] = step
         B[:, j] = (_f(params, x0, zx, e, u0) - _f(params, x0, zx, -e, u0)) / (2 * step)
     return LinearModel(A=A, B=B, trim=trim)
+
+
+def open_loop_modes(params: PlantParams, t):
+    """Linearise at trim `t` and name the modes: (LinearModel, modes of the coupled A_c
+    with the altitude pole named, modes of the decoupled lateral A22)."""
+    from plant.modes import LAT, name_modes
+
+    lm = linearize(params, t)
+    return lm, name_modes(lm.A, lm.states, {"altitude": ("h",)}), name_modes(lm.A22, LAT)

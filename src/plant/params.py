@@ -171,6 +171,17 @@ class PlantParams:
         """A copy with some values changed (unknown names raise TypeError)."""
         return replace(self, **changes)
 
+    def derived(self, key: str, build):
+        """`build(self)`, computed once per parameter set and kept on this frozen object
+        under `key`: a cache of something derived from the parameters (the compiled model,
+        the generated stepper, the kernel), never a parameter; a copy starts without it."""
+        try:
+            return self.__dict__[key]
+        except KeyError:
+            value = build(self)
+            object.__setattr__(self, key, value)
+            return value
+
 
 _FIELDS = [f.name for f in fields(PlantParams)]
 assert _FIELDS == list(SCHEMA), "SCHEMA and PlantParams must list the same keys in order"

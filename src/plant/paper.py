@@ -1,0 +1,19 @@
+"""Numbers the paper publishes about the aircraft that several modules use (one copy).
+
+Units SI and radians; frames as in `plant.state` (body velocity relative to NED, expressed
+in FRD body axes; 3-2-1 Euler angles).
+"""
+
+from __future__ import annotations
+
+__all__ = ["PAPER_TRIM", "INITIAL_ALTITUDE"]
+
+#: paper, table "Initial conditions used for the non-linear simulation" (straight level
+#: flight at 8 m/s): airspeed [m/s], alpha, beta, theta, phi, elevator, rudder [rad],
+#: thrust [N], body velocity u, v, w [m/s]
+PAPER_TRIM = {"airspeed": 8.0, "alpha": 0.2286, "beta": -0.0532, "theta": 0.2304,
+              "phi": -0.0361, "elevator": -0.2592, "rudder": 0.1255, "thrust": 0.231,
+              "u": 7.78, "v": -0.43, "w": 1.81}
+
+#: altitude of both missions [m] (paper section V: altitude hold at 20 m)
+INITIAL_ALTITUDE = 20.0
