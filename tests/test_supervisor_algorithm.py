@@ -154,8 +154,8 @@ def test_n2_path_is_circle_through_waypoint_tangent_to_velocity():
     assert sol.t[-1] == pytest.approx(arc_time, rel=1e-4)
 
 
-def test_n3_reaches_waypoint_with_rho_decaying():
-    # PN with N = 3 > 2 reaches the waypoint (paper after eq. (gdlawf)); rho -> 0.
+def test_n3_reaches_waypoint():
+    # PN with N = 3 > 2 reaches the waypoint (paper after eq. (gdlawf)).
     wp = Waypoint(30.0, 40.0)
     rhs, arrive = _pn_kinematics(3.0, wp)
     sol = solve_ivp(rhs, (0.0, 60.0), [0.0, 0.0, 0.0], events=arrive, rtol=1e-10, atol=1e-10,

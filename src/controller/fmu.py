@@ -24,8 +24,8 @@ from operator import attrgetter
 
 import numpy as np
 
-from controller.gains import SAMPLE_PERIOD, load_gain_file
-from controller.law import LawInput, LawParams, initial_state, update
+from controller.gains import SAMPLE_PERIOD
+from controller.law import LawInput, LawParams, initial_state, load_law_params, update
 from fmikit.base import MavFmuBase, SampleClock
 from plant.paper import INITIAL_ALTITUDE
 
@@ -92,13 +92,8 @@ class IgcControllerSlave(MavFmuBase):
         self.elevator_cmd, self.rudder_cmd, self.thrust_cmd = self._x.tolist()
 
     def _load(self) -> LawParams:
-        igc = load_gain_file(str(self.gain_file) or None, "igc")
-        rh = load_gain_file(str(self.rollhold_gain_file) or None, "rollhold")
-        for g in (igc, rh):
-            if abs(g.sample_period - float(self.sample_period)) > 1e-12:
-                raise ValueError(f"gain file {g.path}: sample_period {g.sample_period} s does "
-                                 f"not match the FMU parameter {float(self.sample_period)} s")
-        return LawParams(igc=igc, rollhold=rh)
+        return load_law_params(str(self.gain_file), str(self.rollhold_gain_file),
+                               float(self.sample_period))
 
     # ---------------------------------------------------------------- hooks
     def exit_initialization(self) -> None:

@@ -23,11 +23,11 @@ from enum import IntEnum
 
 import numpy as np
 
-from controller.gains import GainFile
+from controller.gains import SAMPLE_PERIOD, GainFile, load_gain_file
 from fmikit.errors import InputError
 
-__all__ = ["LawInput", "Mode", "ModeError", "LawParams", "command", "update", "output",
-           "initial_state"]
+__all__ = ["LawInput", "Mode", "ModeError", "LawParams", "load_law_params", "command",
+           "update", "output", "initial_state"]
 
 
 class LawInput(IntEnum):
@@ -64,6 +64,19 @@ class LawParams:
 
     igc: GainFile
     rollhold: GainFile
+
+
+def load_law_params(gain_file: str | None = None, rollhold_gain_file: str | None = None,
+                    sample_period: float = SAMPLE_PERIOD) -> LawParams:
+    """The two gain files ("" or None: the packaged ones), checked against the law's sample
+    period [s] (the FMU's parameter; the direct loop uses the default)."""
+    igc = load_gain_file(gain_file or None, "igc")
+    rh = load_gain_file(rollhold_gain_file or None, "rollhold")
+    for g in (igc, rh):
+        if abs(g.sample_period - float(sample_period)) > 1e-12:
+            raise ValueError(f"gain file {g.path}: sample_period {g.sample_period} s does "
+                             f"not match the FMU parameter {float(sample_period)} s")
+    return LawParams(igc=igc, rollhold=rh)
 
 
 def command(u, params: LawParams) -> np.ndarray:

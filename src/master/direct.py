@@ -105,12 +105,9 @@ class LawController:
 
     def __init__(self, gain_file: str = "", rollhold_gain_file: str = ""):
         from controller import law
-        from controller.gains import load_gain_file
 
         self._law = law
-        self.params = law.LawParams(igc=load_gain_file(gain_file or None, "igc"),
-                                    rollhold=load_gain_file(rollhold_gain_file or None,
-                                                            "rollhold"))
+        self.params = law.load_law_params(gain_file, rollhold_gain_file)
         self._x = law.initial_state(self.params)
 
     def initial(self):
