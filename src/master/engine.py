@@ -420,11 +420,21 @@ def run_system(system: System, options: RunOptions,
             t = k * tick_ns / NS_PER_S
             t_c = c_double(t)
             for inst, do_step, comp, h_c in schedule[k % hyper]:
-                _set_inputs(inst, t, stop_on_warning)
+                # _set_inputs / _get_outputs inlined on purpose: the two calls per component
+                # cost 1-2 us of a 60 us tick (measured A/B, best of 9: 59.2 vs 61.2 us)
+                for fn, vr, n, val, plan in inst.sets:
+                    for d, src, s in plan:
+                        val[d] = src[s]
+                    st = fn(comp, vr, n, val)
+                    if st:
+                        _status_fail(inst, st, "set inputs", t, stop_on_warning)
                 st = do_step(comp, t_c, h_c, 1)
                 if st:
                     _status_fail(inst, st, "doStep", t, stop_on_warning)
-                _get_outputs(inst, t, stop_on_warning)
+                for fn, vr, n, val in inst.gets:
+                    st = fn(comp, vr, n, val)
+                    if st:
+                        _status_fail(inst, st, "get outputs", t, stop_on_warning)
             k += 1
             rows_r[k] = rbuf
             rows_i[k] = ibuf
@@ -523,26 +533,26 @@ def _status_fail(inst: _Instance, st: int, what: str, t: float, stop_on_warning:
     raise _StepFailure(inst.role, f"{what} returned {name} at t={t:g} s", st)
 
 
-def _get_outputs(inst: _Instance, t: float, stop_on_warning: bool = False) -> None:
-    """Every output of `inst` into the shared buffers (one call per type)."""
+def _get_outputs(inst: _Instance, t: float) -> None:
+    """Every output of `inst` into the shared buffers (one call per type), during
+    initialisation (a Warning never stops there); the tick loop inlines the same code."""
     comp = inst.comp
     for fn, vr, n, val in inst.gets:
         st = fn(comp, vr, n, val)
         if st:
-            _status_fail(inst, st, "get outputs", t, stop_on_warning)
+            _status_fail(inst, st, "get outputs", t, False)
 
 
-def _set_inputs(inst: _Instance, t: float, stop_on_warning: bool = False) -> None:
-    """Copy the connected outputs into `inst`'s inputs (one call per type). During
-    initialisation a Warning never stops (stop_on_warning False); in the loop the run's
-    option decides."""
+def _set_inputs(inst: _Instance, t: float) -> None:
+    """Copy the connected outputs into `inst`'s inputs (one call per type), during
+    initialisation; the tick loop inlines the same code."""
     comp = inst.comp
     for fn, vr, n, val, plan in inst.sets:
         for d, src, s in plan:
             val[d] = src[s]
         st = fn(comp, vr, n, val)
         if st:
-            _status_fail(inst, st, "set inputs", t, stop_on_warning)
+            _status_fail(inst, st, "set inputs", t, False)
 
 
 _OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
