@@ -19,7 +19,7 @@ complete, ground contact, stall held for `stall_time`, non-finite values), evalu
 initialisation and after every tick like `master.engine.run_system`.
 
 What it is for: many runs of one scenario (Monte Carlo, tuning, regression) where the FMI
-boundary is not what is being studied; it is 2.65x faster than the FMU master on the
+boundary is not what is being studied; it is 2.7x faster than the FMU master on the
 rectangle (docs/benchmarks.md, 2026-12-14). What it is *not*: a check of the FMUs
 themselves.
 `tests/test_direct.py` runs both on the same scenario and requires the same rows to
