@@ -104,19 +104,6 @@ def max_difference(a, b) -> float:
     return float(np.nanmax(d)) if d.size else 0.0
 
 
-def max_relative_difference(a, b) -> float:
-    """The largest |a - b| / max(|a|, |b|, 1) over two RunResults' data (NaN == NaN): the
-    difference relative to the value, absolute below 1 (SI units: m, rad, m/s, N)."""
-    import numpy as np
-
-    assert a.columns == b.columns, (a.columns, b.columns)
-    assert a.data.shape == b.data.shape, (a.data.shape, b.data.shape)
-    both_nan = np.isnan(a.data) & np.isnan(b.data)
-    scale = np.maximum(np.maximum(np.abs(a.data), np.abs(b.data)), 1.0)
-    d = np.where(both_nan, 0.0, np.abs(a.data - b.data) / scale)
-    return float(np.nanmax(d)) if d.size else 0.0
-
-
 #: the missions the native FMUs are flown on: the paper's two and scenarios/suite/
 #: (issue 10's mission suite), as paths relative to scenarios/
 PAPER_MISSIONS = ("straight", "rectangle")

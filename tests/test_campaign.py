@@ -362,6 +362,7 @@ w.run_task = run_task
 """
 
 
+@pytest.mark.slow  # waits out the 20 s timeout of the hanging run on purpose
 def test_crash_and_hang_are_recorded_and_the_campaign_goes_on(tmp_path):
     """Run 1 kills its process (SIGSEGV), run 2 hangs past the timeout: both recorded with
     their reason, and the other runs fly as usual."""

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from controller import law
 from controller.gains import load_gain_file
 from controller.law import (
     N_INPUTS,
@@ -18,9 +19,15 @@ from controller.law import (
     initial,
     load_law_params,
     scaled_miss_distance,
-    step,
 )
 from fmikit.errors import InputError
+
+
+def step(t, x, u, params, dt=0.02) -> np.ndarray:
+    """controller.law.step (state a tuple of floats) with the state as an array, for the
+    arithmetic of the checks."""
+    return np.array(law.step(t, tuple(float(v) for v in x), u, params, dt))
+
 
 P = load_law_params()
 G = P.igc
@@ -38,7 +45,7 @@ def _u(mode=0, d=0.0, r=200.0, h=20.0, h_ref=20.0, wp=0, phi_ref=0.0, **kw):
     u[LawInput.RANGE], u[LawInput.AIRSPEED], u[LawInput.WAYPOINT_INDEX] = r, y[7], wp
     for k, v in kw.items():
         u[LawInput[k.upper()]] = v
-    return u
+    return tuple(u.tolist())  # as the stepper passes them: Python numbers
 
 
 def _settled(params, u, n=80):
@@ -144,8 +151,7 @@ def test_climb_feedforward_is_the_linear_steady_climb():
 def test_airspeed_required_for_eight_outputs():
     """An eight-output gain needs a finite airspeed input (the FMU guard rejects NaN
     before the law sees it; the law names the input when called directly)."""
-    u = _u()
-    u[LawInput.AIRSPEED] = math.nan
+    u = _u(airspeed=math.nan)
     with pytest.raises(InputError, match="airspeed"):
         step(0.0, initial(P), u, P)
     assert np.all(np.isfinite(step(0.0, initial(P), _u(), P)[:3]))

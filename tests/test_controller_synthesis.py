@@ -57,6 +57,7 @@ def test_zoh_discretisation_matches_python_control():
     assert np.allclose(Ad, sysd.A, atol=1e-10) and np.allclose(Bd, sysd.B, atol=1e-10)
 
 
+@pytest.mark.slow  # a synthesis (about 10 s)
 def test_quick_design_is_stable_and_meets_damping_targets():
     """Discrete spectral radius < 1 (numpy); short-period and Dutch-roll damping >= 0.4, spiral,
     altitude and guidance poles in the LHP (paper Table igcclose1 targets)."""

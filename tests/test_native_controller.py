@@ -1,19 +1,16 @@
 """The native IgcController against its reference, the Python law (controller.law) and
-the pythonfmu IgcController.
+the pythonfmu IgcController: bit for bit.
 
-The law (controller.law: stateful, `step` around `_raw`) is elementwise IEEE except
-`F @ dy` in `_raw`, which numpy gives to BLAS (OpenBLAS dgemv: SIMD lanes with fused
-multiply-adds, a CPU-dependent order); the C sums over j in order. So the reference for
-bit identity is the Python law with that one product written as the ordered sum
-(`ordered_law`), and against the unmodified law (the pythonfmu FMU) the check is the
-issue's 1e-12 on every signal.
+The law (controller.law: stateful, `step` around `_raw`) is IEEE double arithmetic on
+Python floats with every sum in the order written (F (Y - Y_trim) summed column by column
+from zero), the C's order; the C is built without contraction (-ffp-contract=off). So the
+native controller, the Python stepper and the pythonfmu FMU agree bit for bit, and so do
+whole missions flown by the three native FMUs and by the three pythonfmu ones.
 """
 
 from __future__ import annotations
 
-import inspect
 import math
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +22,6 @@ from native_support import (
     REPO,
     SUITE_MISSIONS,
     max_difference,
-    max_relative_difference,
     native_fmu,
     pythonfmu_run,
     run_mission,
@@ -33,42 +29,10 @@ from native_support import (
 
 pytestmark = pytest.mark.integration
 
-_PRODUCT = "return cmd + g.F @ dy, g"
-
 
 @pytest.fixture(scope="module")
 def ctl() -> Path:
     return native_fmu("IgcController")
-
-
-def _ordered_dot(F, dy):
-    out = []
-    for i in range(F.shape[0]):
-        acc = 0.0
-        for j in range(F.shape[1]):
-            acc += float(F[i, j]) * float(dy[j])
-        out.append(acc)
-    return np.array(out)
-
-
-@contextmanager
-def ordered_law():
-    """controller.law._raw with F @ dy as the ordered sum (the C's order), installed in
-    controller.law for the block (law.step and law.command call it by name); everything
-    else is the Python law as written."""
-    from controller import law
-
-    source = inspect.getsource(law._raw)
-    assert source.count(_PRODUCT) == 1, "controller.law._raw changed: update the native C"
-    ns = dict(vars(law), _ordered_dot=_ordered_dot)
-    exec(compile(source.replace(_PRODUCT, "return cmd + _ordered_dot(g.F, dy), g"),
-                 "controller/law.py (ordered dot)", "exec"), ns)
-    original = law._raw
-    law._raw = ns["_raw"]
-    try:
-        yield
-    finally:
-        law._raw = original
 
 
 def _python_trajectory(steps: int, drive: dict, dt: float = tc.STEP, start=None,
@@ -92,14 +56,13 @@ def _python_trajectory(steps: int, drive: dict, dt: float = tc.STEP, start=None,
         x, y = STEPPER.step(k * dt, dt, x, inputs(k * dt), cfg)
         rows.append(list(y))
         if states is not None:
-            states.append(x.copy())
+            states.append(list(x))
     return rows
 
 
-def test_law_is_the_python_law_with_an_ordered_product_bit_for_bit(ctl):
+def test_law_is_the_python_law_bit_for_bit(ctl):
     drive = tc.DRIVES["IgcController"]  # perturbed trim, mode switching
-    with ordered_law():
-        ref = _python_trajectory(500, drive)
+    ref = _python_trajectory(500, drive)
     got = tc.trajectory(ctl, "IgcController", 500)
     assert got == ref
     modes = {round(0.5 + 0.6 * math.sin(3.0 * k * tc.STEP)) for k in range(500)}
@@ -126,29 +89,26 @@ LAW_CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(LAW_CASES))
-def test_stateful_law_is_the_python_law_bit_for_bit_and_pythonfmus_to_1e12(
+def test_stateful_law_is_the_python_law_and_the_pythonfmus_bit_for_bit(
         ctl, built_fmus, case, monkeypatch):
     """Every input and option of the stateful law (controller.law.step): bit for bit the
-    Python stepper with the ordered product, within 1e-12 of the pythonfmu controller."""
+    Python stepper and the pythonfmu controller."""
     from controller.law import LawState as S
 
     drive, start, dt = LAW_CASES[case]
     steps = 500 if dt == tc.STEP else 250
     states: list = []
-    with ordered_law():
-        ref = _python_trajectory(steps, drive, dt, start, states)
+    ref = _python_trajectory(steps, drive, dt, start, states)
     monkeypatch.setitem(tc.DRIVES, "IgcController", drive)
     got = tc.trajectory(ctl, "IgcController", steps, start, dt=dt)
     tc.assert_rows_equal(ref, got, f"controller {case}")
     py = tc.trajectory(built_fmus("IgcController"), "IgcController", steps, start, dt=dt)
-    diff = max(abs(a - b) for ra, rb in zip(py, got, strict=True)
-               for a, b in zip(ra, rb, strict=True))
-    assert diff <= 1e-12, diff
+    tc.assert_rows_equal(py, got, f"pythonfmu controller {case}")
     x = np.array(states)
     t_switch = x[:, S.T_SWITCH]
     transfers = len(set(t_switch[np.isfinite(t_switch)].tolist()))
     print(f"{case}: {transfers} transfers, |h_rate| max {np.abs(x[:, S.H_RATE]).max():.3g} "
-          f"m/s, native vs pythonfmu max |difference| {diff:.3g}")
+          "m/s")
     if start.get("transfer_time", 1.0) > 0.0:
         assert transfers >= 5, transfers  # mode and waypoint changes (phi_ref: every one)
     else:
@@ -213,48 +173,30 @@ def test_fmu_state_carries_the_law_state_through_a_transfer(ctl):
         f.close()
 
 
-def test_outputs_are_the_pythonfmu_controllers_to_1e12(ctl, built_fmus):
+def test_outputs_are_the_pythonfmu_controllers_bit_for_bit(ctl, built_fmus):
     ref = tc.trajectory(built_fmus("IgcController"), "IgcController", 500)
     got = tc.trajectory(ctl, "IgcController", 500)
-    diff = max(abs(a - b) for ra, rb in zip(ref, got, strict=True)
-               for a, b in zip(ra, rb, strict=True))
-    assert diff <= 1e-12
-    print(f"native vs pythonfmu controller, 500 steps: max |difference| {diff:.3g}")
-
-
-def _ordered_direct(scenario: Path):
-    from mission.run import run_direct
-
-    with ordered_law():
-        return run_direct(scenario).result
+    tc.assert_rows_equal(ref, got, "native vs pythonfmu controller, 500 steps")
 
 
 @pytest.mark.parametrize("scenario", PAPER_MISSIONS + SUITE_MISSIONS)
 def test_missions_all_native(built_fmus, scenario):
     """All three native FMUs through our master, on the paper's missions and the mission
-    suite (scenarios/suite): bit for bit the in-process loop with the ordered product
-    (master.direct, the Python steppers: the same arithmetic); against the pythonfmu FMUs
-    (numpy's BLAS product) every signal within 1e-12 of its value (absolute below 1; on
-    the paper's missions also 1e-12 absolute), the integer signals (waypoint events,
-    modes) equal."""
+    suite (scenarios/suite): bit for bit the in-process loop (mission.run.run_direct, the
+    Python steppers: the same arithmetic) and the three pythonfmu FMUs, every signal."""
+    from mission.run import run_direct
+
     path = REPO / "scenarios" / f"{scenario}.toml"
     nat = {"plant": native_fmu("MavPlant"), "controller": native_fmu("IgcController"),
            "supervisor": native_fmu("WaypointSupervisor")}
     _py, ref = pythonfmu_run(scenario, built_fmus)
     got = run_mission(path, nat)
-    direct = _ordered_direct(path)
+    direct = run_direct(path).result
     assert got.status == ref.status == direct.status == "complete", (got.reason, ref.reason)
     assert max_difference(got, direct) == 0.0
-    d, rel = max_difference(got, ref), max_relative_difference(got, ref)
-    assert rel <= 1e-12, rel
-    if scenario in PAPER_MISSIONS:
-        assert d <= 1e-12, d
-    for col in got.columns:
-        if col.split(".", 1)[1] in ("n_reached", "n_infeasible", "n_missed", "last_event",
-                                    "waypoint_index", "mode", "mission_complete"):
-            assert (got.signal(col) == ref.signal(col)).all(), col
-    print(f"{scenario}: native vs pythonfmu max |difference| {d:.3g}, relative {rel:.3g} "
-          f"over {got.data.shape[0]} rows x {got.data.shape[1]} signals")
+    assert max_difference(got, ref) == 0.0
+    print(f"{scenario}: native = pythonfmu = in-process over {got.data.shape[0]} rows x "
+          f"{got.data.shape[1]} signals")
 
 
 def _init_error(ctl: Path, start: dict) -> str:

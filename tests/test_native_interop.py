@@ -534,11 +534,9 @@ def test_libcosim_flies_the_rectangle_with_the_native_fmus(built_fmus, tmp_path)
     flight stack the Jacobi loop completes it: 95.02 s, measured; the earlier gains crashed
     it near t = 68 s):
 
-    - the native plant and supervisor are the pythonfmu ones bit for bit also here: all
-      native equals native controller + pythonfmu plant and supervisor, every signal;
-    - against all pythonfmu, the controller's ordered product (test_native_controller.py)
-      is the only difference: within 1e-12 for the first 25 s (measured: 6.4e-14 there,
-      2.6e-13 over the whole run)."""
+    every native FMU is its pythonfmu twin bit for bit also here: all native, native
+    controller with pythonfmu plant and supervisor, and all pythonfmu give the same
+    numbers, every signal."""
     import numpy as np
 
     from master.engine import run_system
@@ -574,14 +572,8 @@ def test_libcosim_flies_the_rectangle_with_the_native_fmus(built_fmus, tmp_path)
         out[label] = np.array(res["rows"], float)
     assert out["native"].shape == (n, len(cols))
     assert np.array_equal(out["native"], out["native_controller"], equal_nan=True)
-    d = np.abs(out["native"] - out["python"]).max(axis=1)
-    window = int(25.0 / system.tick)
-    assert d[:window].max() <= 1e-12, d[:window].max()
-    first = {thr: (int(np.argmax(d > thr)) * system.tick if (d > thr).any() else None)
-             for thr in (1e-12, 1e-9)}
-    print(f"libcosim, native vs pythonfmu: max {d[:window].max():.3g} over 25 s, "
-          f"{d.max():.3g} over the run; first above 1e-12 / 1e-9 at t = {first[1e-12]} / "
-          f"{first[1e-9]} s (run {n * system.tick} s, {jac.status})")
+    assert np.array_equal(out["native"], out["python"], equal_nan=True)
+    print(f"libcosim: native = pythonfmu over {n * system.tick:.2f} s ({jac.status})")
     north = out["native"][:, cols.index("plant.north")]
     assert np.ptp(north) > 50.0  # it flew (libcosim vs our master: test_interop_libcosim)
 

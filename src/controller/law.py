@@ -1,4 +1,4 @@
-"""The sampled IGC / roll-hold control law (numpy only; runs inside the controller FMU).
+"""The sampled IGC / roll-hold control law (runs inside the controller FMU).
 
     U_cmd(k) = sat( U_trim + F_mode (Y(k) - Y_trim - R(k)) )                      (eq. igclaw)
 
@@ -26,6 +26,11 @@ linearly to zero over `transfer_time`), range-scaled miss distance. With
 climb_rate_max = h_error_max = inf, transfer_time = 0 and no range it is the paper's
 memoryless law.
 
+Arithmetic: numpy loads and checks the gain files; each sample runs on Python floats (the
+state a tuple), every sum in the order written, F (Y - Y_trim) column by column from zero:
+a third of numpy's per-sample cost for 3 x 8 numbers, and the native C's order, so the two
+agree bit for bit (tests/test_native_controller.py).
+
 Timing: step(t_k, ...) uses the inputs present at t_k; the command it returns is the output
 from t_k until the next sample (zero-order hold, no direct feedthrough).
 """
@@ -36,6 +41,7 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,6 +86,9 @@ N_STATE = len(LawState)
 _H, _PHI, _D = int(LawInput.H), int(LawInput.PHI), int(LawInput.MISS_DISTANCE)
 _MODE, _PHI_REF, _H_REF = int(LawInput.MODE), int(LawInput.PHI_REF), int(LawInput.H_REF)
 _RANGE, _VA, _WP = int(LawInput.RANGE), int(LawInput.AIRSPEED), int(LawInput.WAYPOINT_INDEX)
+_S_H_CMD, _S_T_SWITCH = int(LawState.H_CMD), int(LawState.T_SWITCH)
+_S_LAST_MODE, _S_LAST_WP = int(LawState.LAST_MODE), int(LawState.LAST_WP)
+_S_LAST_PHI_REF = int(LawState.LAST_PHI_REF)
 
 
 class ModeError(InputError):
@@ -115,6 +124,11 @@ class LawParams:
         """r0 of the range scaling [m] (NaN: the gain has no range scaling); read once, not
         at every sample."""
         return float(self.igc.doc.get("reference_range", math.nan))
+
+    @cached_property
+    def gains(self) -> tuple:
+        """(IGC, roll-hold) as float records (`_Gain`), indexed by the roll-hold flag."""
+        return _gain(self.igc), _gain(self.rollhold)
 
 
 def load_law_params(gain_file: str | None = None, rollhold_gain_file: str | None = None,
@@ -156,71 +170,108 @@ def scaled_miss_distance(d: float, r_a: float, r0: float) -> float:
     return d * (r0 / max(r_a, r0)) ** 2
 
 
+class _Gain(NamedTuple):
+    """A gain file's numbers as Python floats (tuples), for the per-sample arithmetic: on
+    floats the law costs a third of the numpy version, and every sum runs in the order
+    written, the native C's order (so the two are bit-identical)."""
+
+    F: tuple  # 3 rows of n_y
+    y_trim: tuple
+    u_trim: tuple
+    u_min: tuple
+    u_max: tuple
+    ff_y: tuple
+    ff_u: tuple
+    climb_y: tuple | None
+    climb_u: tuple | None
+    ny: int
+
+
+def _floats(a) -> tuple | None:
+    return None if a is None else tuple(float(v) for v in np.ravel(a))
+
+
+def _gain(g: GainFile) -> _Gain:
+    return _Gain(tuple(_floats(row) for row in g.F), _floats(g.y_trim), _floats(g.u_trim),
+                 _floats(g.u_min), _floats(g.u_max), _floats(g.ff_y), _floats(g.ff_u),
+                 _floats(g.climb_y), _floats(g.climb_u), int(g.F.shape[1]))
+
+
 def _raw(u, params: LawParams, h_c: float, h_rate: float, y_d: float, va: float):
-    """Unsaturated command of the law of the current mode, and the gain used.
+    """Unsaturated command [elevator, rudder, thrust] of the law of the current mode (a
+    list), and the gain used (`_Gain`).
 
     Roll-hold adds the reference feedforward of the gain file (the linear steady banked
     turn per radian of roll, x_ff/u_ff): U = U_trim + u_ff dphi_r + F (Y - Y_trim - y_ff
     dphi_r) with dphi_r = phi_ref - phi_trim, so phi = phi_ref is an equilibrium of the
-    linear loop (the SOF alone has no integral action on phi)."""
-    mode = float(u[_MODE])
-    if mode != Mode.IGC and mode != Mode.ROLL_HOLD:
-        raise ModeError(f"input 'mode' must be 0 (IGC) or 1 (roll-hold), got {mode:g}")
-    roll = mode == Mode.ROLL_HOLD
-    g = params.rollhold if roll else params.igc
-    ny = g.F.shape[1]
-    y = np.empty(ny)
-    y[:6] = u[:6]
-    y[_D] = y_d
-    if ny == 8:
+    linear loop (the SOF alone has no integral action on phi). F (Y - ...) is summed
+    column by column from zero (the native C's order)."""
+    mode = u[_MODE]
+    if mode == 0:
+        roll = False
+    elif mode == 1:
+        roll = True
+    else:
+        raise ModeError(f"input 'mode' must be 0 (IGC) or 1 (roll-hold), got {float(mode):g}")
+    g = params.gains[roll]
+    yt = g.y_trim
+    dy = [u[0] - yt[0], u[1] - yt[1], u[2] - yt[2], u[3] - yt[3], u[4] - yt[4],
+          u[5] - yt[5], y_d - yt[6]]
+    if g.ny == 8:
         if not math.isfinite(va):
             raise InputError("the gain has eight outputs (airspeed) but the input "
                              "'airspeed' is not finite")
-        y[7] = va
-    dy = y - g.y_trim
-    h_err = y[_H] - h_c
+        dy.append(va - yt[7])
     cmd = g.u_trim
     if roll:
-        dphi = u[_PHI_REF] - g.y_trim[_PHI]
-        dy = dy - g.ff_y * dphi
+        dphi = u[_PHI_REF] - yt[_PHI]
+        dy = [a - b * dphi for a, b in zip(dy, g.ff_y, strict=True)]
         dy[_D] = 0.0
-        cmd = cmd + g.ff_u * dphi
+        cmd = [a + b * dphi for a, b in zip(cmd, g.ff_u, strict=True)]
     if h_rate != 0.0 and g.climb_u is not None:
-        dy = dy - g.climb_y * h_rate
-        cmd = cmd + g.climb_u * h_rate
-    dy[_H] = h_err  # (feed-forward h entries are round-off, not zero: keep the error exact)
-    return cmd + g.F @ dy, g
+        dy = [a - b * h_rate for a, b in zip(dy, g.climb_y, strict=True)]
+        cmd = [a + b * h_rate for a, b in zip(cmd, g.climb_u, strict=True)]
+    dy[_H] = u[_H] - h_c  # (feed-forward h entries are round-off, not zero: keep it exact)
+    raw = []
+    for c, row in zip(cmd, g.F, strict=True):
+        acc = 0.0
+        for f, e in zip(row, dy, strict=True):
+            acc += f * e
+        raw.append(c + acc)
+    return raw, g
 
 
-def _sat(cmd, g: GainFile):
-    """The command clipped to the gain file's actuator limits (= np.clip, 2 us cheaper)."""
-    return np.minimum(np.maximum(cmd, g.u_min), g.u_max)
+def _sat(cmd, g: _Gain) -> list:
+    """The command clipped to the gain file's actuator limits, as np.minimum(np.maximum(cmd,
+    u_min), u_max): a NaN passes through (the plant's finiteness check names it)."""
+    out = []
+    for c, lo, hi in zip(cmd, g.u_min, g.u_max, strict=True):
+        c = c if (c > lo or c != c) else lo
+        out.append(c if (c < hi or c != c) else hi)
+    return out
 
 
 def command(u, params: LawParams) -> np.ndarray:
     """The paper's memoryless law (eq. igclaw) on the inputs u: U = sat(U_trim + F (Y -
     Y_trim - R)) with R = h_ref on h and the miss distance unscaled (no range scaling, no
     shaping, no transfer): the reference the stateful law's extensions are measured from."""
-    raw, g = _raw(u, params, float(u[_H_REF]), 0.0, float(u[_D]), float(u[_VA]))
-    return _sat(raw, g)
+    u = [float(v) for v in u]
+    raw, g = _raw(u, params, u[_H_REF], 0.0, u[_D], u[_VA])
+    return np.array(_sat(raw, g))
 
 
-def initial(params: LawParams) -> np.ndarray:
-    """State before the first sample (`LawState` slots): the held command is the IGC
-    operating-point trim, nothing shaped or switched yet."""
-    x = np.full(N_STATE, math.nan)
-    x[:3] = params.igc.u_trim
-    x[LawState.OFFSET_E:LawState.OFFSET_T + 1] = 0.0
-    x[LawState.T_SWITCH] = -math.inf
-    x[LawState.H_RATE] = 0.0
-    return x
+def initial(params: LawParams) -> tuple:
+    """State before the first sample (a tuple in `LawState` slots): the held command is the
+    IGC operating-point trim, nothing shaped or switched yet."""
+    e, r, th = params.gains[0].u_trim
+    return (e, r, th, 0.0, 0.0, 0.0, -math.inf, math.nan, 0.0, math.nan, math.nan, math.nan)
 
 
-def _shaped_altitude(x, h: float, h_ref: float, params: LawParams, dt: float):
-    """(h_c, its rate, the reference the law feeds back): h_c moves towards h_ref at most
-    climb_rate_max; the error fed back is clipped to +-h_error_max (h_c itself never
-    follows the aircraft). At the first sample h_c starts at h."""
-    h_c = float(x[LawState.H_CMD])
+def _shaped_altitude(h_c: float, h: float, h_ref: float, params: LawParams, dt: float):
+    """(h_c, its rate, the reference the law feeds back) from the last h_c (NaN before the
+    first sample, when h_c starts at h): h_c moves towards h_ref at most climb_rate_max;
+    the error fed back is clipped to +-h_error_max (h_c itself never follows the
+    aircraft)."""
     first = not math.isfinite(h_c)
     if first:
         h_c = h
@@ -237,35 +288,30 @@ def _shaped_altitude(x, h: float, h_ref: float, params: LawParams, dt: float):
     return h_new, (move / dt if limited and not first else 0.0), h_law
 
 
-def step(t: float, x, u, params: LawParams, dt: float = SAMPLE_PERIOD) -> np.ndarray:
-    """One sample of the law at time t [s]: the next state (its first three slots are the
-    command held from t). u: the `N_INPUTS` values in `LawInput` order."""
-    x = np.asarray(x, dtype=float)
-    h_new, h_rate, h_law = _shaped_altitude(x, float(u[_H]), float(u[_H_REF]), params, dt)
-    y_d = scaled_miss_distance(float(u[_D]), float(u[_RANGE]), params.reference_range)
-    raw, g = _raw(u, params, h_law, h_rate, y_d, float(u[_VA]))
-    out = x.copy()
+def step(t: float, x, u, params: LawParams, dt: float = SAMPLE_PERIOD) -> tuple:
+    """One sample of the law at time t [s]: the next state (a tuple in `LawState` slots;
+    the first three are the command held from t). u: the `N_INPUTS` values in `LawInput`
+    order."""
+    h_new, h_rate, h_law = _shaped_altitude(x[_S_H_CMD], u[_H], u[_H_REF], params, dt)
+    y_d = scaled_miss_distance(u[_D], u[_RANGE], params.reference_range)
+    raw, g = _raw(u, params, h_law, h_rate, y_d, u[_VA])
     mode, phi_ref, wp = float(u[_MODE]), float(u[_PHI_REF]), float(u[_WP])
     # a switch: the first sample (from the initial trim command), a mode change, a new
     # waypoint, a new roll reference (roll-hold turns the other way)
-    switched = (not math.isfinite(x[LawState.LAST_MODE]) or mode != x[LawState.LAST_MODE]
-                or phi_ref != x[LawState.LAST_PHI_REF] or wp != x[LawState.LAST_WP])
+    last_mode = x[_S_LAST_MODE]
+    switched = (not math.isfinite(last_mode) or mode != last_mode
+                or phi_ref != x[_S_LAST_PHI_REF] or wp != x[_S_LAST_WP])
     T = params.transfer_time
+    offset, t_switch = x[3:6], x[_S_T_SWITCH]
     if switched and T > 0.0:
-        out[LawState.OFFSET_E:LawState.OFFSET_T + 1] = x[:3] - raw  # bumpless at the switch
-        out[LawState.T_SWITCH] = t
-    w = max(0.0, 1.0 - (t - out[LawState.T_SWITCH]) / T) if T > 0.0 else 0.0
-    cmd = raw + w * out[LawState.OFFSET_E:LawState.OFFSET_T + 1]
-    out[:3] = _sat(cmd, g)
-    out[LawState.H_CMD] = h_new
-    out[LawState.H_RATE] = h_rate
-    out[LawState.LAST_MODE] = mode
-    out[LawState.LAST_WP] = wp
-    out[LawState.LAST_PHI_REF] = phi_ref
-    return out
+        offset = [a - b for a, b in zip(x[:3], raw, strict=True)]  # bumpless at the switch
+        t_switch = t
+    w = max(0.0, 1.0 - (t - t_switch) / T) if T > 0.0 else 0.0
+    e, r, th = _sat([a + w * b for a, b in zip(raw, offset, strict=True)], g)
+    return (e, r, th, *offset, t_switch, h_new, h_rate, mode, wp, phi_ref)
 
 
-def output(t: float, x, u, params: LawParams) -> np.ndarray:
+def output(t: float, x, u, params: LawParams) -> tuple:
     """Output: the held command [elevator rad, rudder rad, thrust N] (no direct
     feedthrough between samples)."""
-    return np.asarray(x, dtype=float)[:3]
+    return tuple(x[:3])

@@ -15,8 +15,6 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from controller.gains import SAMPLE_PERIOD, default_gain_path
 from controller.interface import DECLARATION, LAW_OPTIONS
 from controller.law import N_STATE, LawParams, check_options, initial, load_law_params, step
@@ -49,7 +47,7 @@ def _initial(t0: float, u, cfg: Config):
     return initial(cfg.law)
 
 def _output(t: float, x, u, cfg: Config) -> tuple:
-    return _new(_Outputs, x[:3].tolist())
+    return _new(_Outputs, x[:3])
 
 def _step(t: float, dt: float, x, u, cfg: Config):
     ticks = cfg.clock.ticks(t, dt)
@@ -57,15 +55,15 @@ def _step(t: float, dt: float, x, u, cfg: Config):
         period, law = cfg.clock.period, cfg.law
         for k in ticks:
             x = step(k * period, x, u, law, period)
-    return x, _new(_Outputs, x[:3].tolist())
+    return x, _new(_Outputs, x[:3])
 
 def _save(x) -> list[float]:
-    return x.tolist()
+    return list(x)
 
 def _restore(data: list, cfg: Config):
-    x = np.array([float(v) for v in data])
-    if x.shape != (N_STATE,):
-        raise ParameterError(f"controller state: {N_STATE} values expected, got {x.size}")
+    x = tuple(float(v) for v in data)
+    if len(x) != N_STATE:
+        raise ParameterError(f"controller state: {N_STATE} values expected, got {len(x)}")
     return x
 
 STEPPER = Stepper(declaration=DECLARATION, configure=configure, initial=_initial,

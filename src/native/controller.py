@@ -46,7 +46,7 @@ STATE = ("ELEVATOR", "RUDDER", "THRUST", "OFFSET_E", "OFFSET_R", "OFFSET_T", "T_
 #: the signatures of the law's functions the C mirrors
 SIGNATURES = {"initial": ["params"], "step": ["t", "x", "u", "params", "dt"],
               "_raw": ["u", "params", "h_c", "h_rate", "y_d", "va"],
-              "_shaped_altitude": ["x", "h", "h_ref", "params", "dt"],
+              "_shaped_altitude": ["h_c", "h", "h_ref", "params", "dt"],
               "scaled_miss_distance": ["d", "r_a", "r0"], "command": ["u", "params"]}
 
 

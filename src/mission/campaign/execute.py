@@ -163,6 +163,30 @@ def _local(tasks: Iterator[dict], workers: int):
         close_helpers(kill=kill)
 
 
+def _refused_at_once(address: str) -> None:
+    """Raise the OSError of a tcp:// address whose port refuses a connection (nothing
+    listens there): at once, where the Dask client would retry for its 20 s timeout. Any
+    other outcome is left to the client (a slow network, another protocol)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not address.startswith("tcp://"):
+        return
+    try:
+        url = urlsplit(address)
+        host, port = url.hostname, url.port
+    except ValueError:
+        return  # the client names what is wrong with the address
+    if host is None or port is None:
+        return
+    try:
+        socket.create_connection((host, port), timeout=5.0).close()
+    except ConnectionRefusedError:
+        raise
+    except OSError:
+        return
+
+
 def connect(address: str):
     """A Dask client for `address` (InputError when the scheduler cannot be reached)."""
     try:
@@ -170,6 +194,7 @@ def connect(address: str):
     except ImportError as exc:  # pragma: no cover - a dependency of the project
         raise InputError(f"--scheduler needs dask[distributed] ({exc})") from None
     try:
+        _refused_at_once(address)
         return Client(address, timeout="20s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise InputError(f"--scheduler {address}: cannot reach the Dask scheduler "

@@ -13,12 +13,12 @@
  * slot numbers, the period); gain_file / rollhold_gain_file other than "" are refused at
  * initialisation (the pythonfmu IgcController reads them).
  *
- * Arithmetic: every operation of the law is elementwise IEEE (Python's min/max and numpy's
- * minimum/maximum with their NaN and signed-zero rules, CPython's float ** on the C
- * library's pow), except F @ dy, which numpy hands to BLAS (OpenBLAS dgemv: SIMD, fused
- * multiply-adds, a CPU-dependent order); here it is the plain sum over j in order. The
- * commands can therefore differ from numpy's in the last bits
- * (tests/test_native_controller.py measures it).
+ * Arithmetic: the Python law runs on Python floats, every operation IEEE double in the
+ * order written (Python's min/max and numpy's minimum/maximum with their NaN and
+ * signed-zero rules, CPython's float ** on the C library's pow, F (Y - Y_trim) summed over
+ * j in order from zero); this file does the same operations in the same order, compiled
+ * without contraction, so the commands are the Python law's bit for bit
+ * (tests/test_native_controller.py).
  */
 
 typedef struct {
