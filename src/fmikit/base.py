@@ -751,13 +751,13 @@ class MavFmuBase(Fmi2Slave):
             self._fatal(call, f"refused: {where}; {rule}; the value was not applied")
 
     def get_real(self, vrs):
-        return [float(v) for v in self._get(vrs, Real, "fmi2GetReal")]
+        return list(map(float, self._get(vrs, Real, "fmi2GetReal")))
 
     def get_integer(self, vrs):
-        return [int(v) for v in self._get(vrs, Integer, "fmi2GetInteger")]
+        return list(map(int, self._get(vrs, Integer, "fmi2GetInteger")))
 
     def get_boolean(self, vrs):
-        return [bool(v) for v in self._get(vrs, Boolean, "fmi2GetBoolean")]
+        return list(map(bool, self._get(vrs, Boolean, "fmi2GetBoolean")))
 
     def get_string(self, vrs):
         return [str(v) for v in self._get(vrs, String, "fmi2GetString")]

@@ -72,6 +72,7 @@ class StepperSlave(MavFmuBase):
         self._get_inputs = _getter(decl.inputs)
         self._get_parameters = _getter(decl.parameters)
         self._Inputs = decl.Inputs
+        self._step = self.stepper.step
         self._output_names = decl.outputs
         self._params: Any = None
         self._x: Any = None
@@ -80,9 +81,6 @@ class StepperSlave(MavFmuBase):
     # ---------------------------------------------------------------- copy in / out
     def _inputs(self) -> tuple:
         return _new(self._Inputs, self._get_inputs(self))
-
-    def _publish(self, y: tuple) -> None:
-        self._y = y
 
     def _plan_getter(self, names: list[str]):
         """A get of outputs only is served from the Outputs tuple by one itemgetter."""
@@ -109,11 +107,12 @@ class StepperSlave(MavFmuBase):
         u = self._inputs()
         s = self.stepper
         self._x = s.initial(self._t0, u, self._params)
-        self._publish(s.output(self._t0, self._x, u, self._params))
+        self._y = s.output(self._t0, self._x, u, self._params)
 
     def step(self, t: float, dt: float) -> bool:
-        self._x, y = self.stepper.step(t, dt, self._x, self._inputs(), self._params)
-        self._publish(y)
+        # (written out: the 50 Hz path of every FMU, each call and lookup ~0.1 us)
+        self._x, self._y = self._step(t, dt, self._x, _new(self._Inputs, self._get_inputs(self)),
+                                      self._params)
         return True
 
     def snapshot(self) -> dict:
@@ -123,7 +122,7 @@ class StepperSlave(MavFmuBase):
         self._t0 = float(state["t0"])
         self._configure()
         self._x = self.stepper.restore(state["x"], self._params)
-        self._publish(self.stepper.output(self._t0, self._x, self._inputs(), self._params))
+        self._y = self.stepper.output(self._t0, self._x, self._inputs(), self._params)
 
 
 def _output_property(i: int):
