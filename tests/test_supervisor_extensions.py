@@ -20,13 +20,16 @@ from supervisor.algorithm import (
     output,
     update,
 )
-from supervisor.params import FLIGHT, SupervisorParams, Waypoint, load_params
+from supervisor.params import SupervisorParams, Waypoint, load_params
 
 DEG = math.pi / 180.0
 
 
+FLIGHT = load_params()  # the flight configuration (the data file)
+
+
 def flight(**kw):
-    return replace(SupervisorParams(waypoints=kw.pop("waypoints", "100,0"), **FLIGHT), **kw)
+    return replace(FLIGHT, waypoints=kw.pop("waypoints", "100,0"), **kw)
 
 
 def test_course_from_gps_velocity_propagated_with_heading():
@@ -181,7 +184,5 @@ def test_state_round_trips_with_the_new_fields():
 
 
 def test_data_file_is_the_flight_configuration():
-    p = load_params()
-    for k, v in FLIGHT.items():
-        assert getattr(p, k) == pytest.approx(v) if isinstance(v, float) else getattr(p, k) == v
-    assert np.isclose(p.rho_hysteresis, 5 * DEG)
+    assert np.isclose(FLIGHT.rho_hysteresis, 5 * DEG)
+    assert FLIGHT.chi_source == "course" and FLIGHT.rollhold_extend

@@ -73,16 +73,22 @@ def test_min_turn_radius_numbers():
 
 
 def test_load_params_default_file_matches_dataclass_defaults():
-    """The data file is the dataclass defaults (the paper's Algorithm I, what the current
-    FMU runs) with the flight configuration FLIGHT (the documented extensions) on top."""
+    """The data file is the dataclass defaults (the paper's Algorithm I) with the documented
+    extensions of issue 10 on top (README "Two configurations"): exactly these five fields
+    differ, with the values the README gives."""
     from dataclasses import replace
 
-    from supervisor.params import FLIGHT
+    from supervisor.params import flight_extensions
 
     p = load_params()
     d = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
-    assert p == replace(d, **FLIGHT)
-    assert {k for k in FLIGHT if getattr(d, k) != FLIGHT[k]} == set(FLIGHT)  # all differ
+    ext = flight_extensions(p)
+    assert set(ext) == {"reach_check", "chi_source", "rho_hysteresis", "missed_arming",
+                        "rollhold_extend"}
+    assert (ext["reach_check"], ext["chi_source"], ext["missed_arming"],
+            ext["rollhold_extend"]) == ("any", "course", "closing", True)
+    assert ext["rho_hysteresis"] == pytest.approx(np.deg2rad(5.0), rel=1e-15)
+    assert p == replace(d, **ext)
     assert len(p.waypoints) == 7 and p.waypoints[0] == Waypoint(80.0, 0.0)
     assert p.phi_r == pytest.approx(np.deg2rad(10.0)) and p.rho_switch == pytest.approx(
         np.deg2rad(20.0))

@@ -43,8 +43,6 @@ PAPER_FD = np.array([
 ])
 PAPER_TRIM = DESIGN_POINT  # airspeed m/s, turn rate rad/s, climb rate m/s (paper sec. IV-A)
 LEVEL_TRIM = (8.0, 0.0, 0.0)  # straight level flight (the missions fly mostly there)
-LIMITS = {"u_min": [np.deg2rad(-35.0), np.deg2rad(-25.0), 0.0],
-          "u_max": [np.deg2rad(15.0), np.deg2rad(25.0), 0.45]}  # paper sec. V
 #: roll-hold: W1/W2 act on (h, phi) instead of (h, x1); gains per m and per rad
 ROLLHOLD_WEIGHTS = Weights(w1_gain=(1.0, 2.0), w2_gain=(0.2, 0.2))
 
@@ -265,6 +263,34 @@ class CaseSet:
     extra: dict
 
 
+#: GA search scale of F's airspeed column (the eighth output) [rad or N per m/s], beside
+#: synthesis.GA_COLUMN_SCALE's seven: our choice (issue 10's designs were searched with it)
+GA_AIRSPEED_SCALE = 0.2
+
+
+def _ga_scale(ny: int) -> np.ndarray:
+    """The GA's per-entry scale of F (3 x ny): rows per command, columns per output."""
+    return np.outer(GA_ROW_SCALE, np.r_[GA_COLUMN_SCALE, GA_AIRSPEED_SCALE][:ny])
+
+
+def _margin_cases(spec: DesignSpec, **models: IgcModel) -> list:
+    """One disk-margin case per named model (discretised at the law's sample period)."""
+    from controller.robust import MarginCase
+
+    out = []
+    for name, m in models.items():
+        Ad, Bd = discretize(m.A, m.B, SAMPLE_PERIOD)
+        out.append(MarginCase(name, Ad, Bd, m.C, spec.alpha_channel, spec.alpha_all))
+    return out
+
+
+def _limits(p) -> dict:
+    """The actuator limits of the plant data `p` as the gain file stores them [rad, rad,
+    N] (the plant data file is their one home)."""
+    return {"u_min": [p.elevator_min, p.rudder_min, p.thrust_min],
+            "u_max": [p.elevator_max, p.rudder_max, p.thrust_max]}
+
+
 def igc_cases(params, spec: DesignSpec, quick: bool = False,
               design_point=PAPER_TRIM, operating_point=LEVEL_TRIM) -> CaseSet:
     """The robust IGC design problem on the loop that flies."""
@@ -274,7 +300,7 @@ def igc_cases(params, spec: DesignSpec, quick: bool = False,
         trim_and_model,
         trim_disturbance,
     )
-    from controller.robust import GainParam, MarginCase, StaticCase
+    from controller.robust import GainParam, StaticCase
     from plant.params import load_params
 
     params = params if params is not None else load_params()
@@ -318,18 +344,13 @@ def igc_cases(params, spec: DesignSpec, quick: bool = False,
                 k = np.ones(3)
                 k[i] = s
                 poles += _pole_cases(f"{nm}{s:g}", _scale_b(op, k), (max(spec.delays),))
-    Ad, Bd = discretize(op.A, op.B, SAMPLE_PERIOD)
-    margins = [MarginCase("operating_point", Ad, Bd, op.C, spec.alpha_channel,
-                          spec.alpha_all)]
-    Ad, Bd = discretize(dp.A, dp.B, SAMPLE_PERIOD)
-    margins.append(MarginCase("design_point", Ad, Bd, dp.C, spec.alpha_channel,
-                              spec.alpha_all))
+    margins = _margin_cases(spec, operating_point=op, design_point=dp)
     k1 = n_c * operating_point[0] ** 2 / spec.reference_range**2
     u_ff, y_ff = steady_reference(op, "ac")
-    scale = np.outer(GA_ROW_SCALE, np.r_[GA_COLUMN_SCALE, 0.2][:ny])
-    param = GainParam.tied(ny, YI.X1, scale, (k1, u_ff, y_ff))
+    param = GainParam.tied(ny, YI.X1, _ga_scale(ny), (k1, u_ff, y_ff))
     return CaseSet(poles, margins, statics, param, models,
-                   {"k1": k1, "u_ff": u_ff, "y_ff": y_ff, "op_trim": op_t})
+                   {"k1": k1, "u_ff": u_ff, "y_ff": y_ff, "op_trim": op_t,
+                    "limits": _limits(params)})
 
 
 def rollhold_cases(params, spec: DesignSpec, quick: bool = False,
@@ -344,7 +365,7 @@ def rollhold_cases(params, spec: DesignSpec, quick: bool = False,
         trim_and_model,
         trim_disturbance,
     )
-    from controller.robust import GainParam, MarginCase, StaticCase
+    from controller.robust import GainParam, StaticCase
     from plant.params import load_params
 
     params = params if params is not None else load_params()
@@ -385,16 +406,10 @@ def rollhold_cases(params, spec: DesignSpec, quick: bool = False,
                 f"{nm}/phi{'+' if sgn > 0 else '-'}", m.A, m.B, m.C, f, rows,
                 np.array([dphi, 0.0, 0.0]), lim, r=y_ff * dphi, u0=u_ff * dphi,
                 labels=("phi", "h", "va")))
-    Ad, Bd = discretize(op.A, op.B, SAMPLE_PERIOD)
-    margins = [MarginCase("operating_point", Ad, Bd, op.C, spec.alpha_channel,
-                          spec.alpha_all)]
-    Ad, Bd = discretize(pp_.A, pp_.B, SAMPLE_PERIOD)
-    margins.append(MarginCase("paper_trim", Ad, Bd, pp_.C, spec.alpha_channel,
-                              spec.alpha_all))
-    scale = np.outer(GA_ROW_SCALE, np.r_[GA_COLUMN_SCALE, 0.2][:ny])
-    param = GainParam.tied(ny, YI.X1, scale, None, zero_cols=(YI.X1,))
+    margins = _margin_cases(spec, operating_point=op, paper_trim=pp_)
+    param = GainParam.tied(ny, YI.X1, _ga_scale(ny), None, zero_cols=(YI.X1,))
     return CaseSet(poles, margins, statics, param, models,
-                   {"u_ff": u_ff, "y_ff": y_ff, "op_trim": op_t})
+                   {"u_ff": u_ff, "y_ff": y_ff, "op_trim": op_t, "limits": _limits(params)})
 
 
 def robust_index(cs: CaseSet, F: np.ndarray, grad: bool = True):
@@ -603,7 +618,7 @@ def _robust_doc(kind: str, F, cs: CaseSet, spec: DesignSpec, lmi, seed, quick, t
                        "rad/s, rad/s, rad, m (scaled miss distance), m/s (airspeed)"},
         "sample_period": SAMPLE_PERIOD, "nav_constant": spec.nav_constant,
         "guidance": "kinematic", "chi_source": spec.chi_source,
-        "trim": trim, "design_trim": dtrim, "limits": LIMITS,
+        "trim": trim, "design_trim": dtrim, "limits": cs.extra["limits"],
         "gamma": gam, "gamma_sweep": gsw, "solver": solver, "status": status,
         "closed_loop_poles": [[float(s.real), float(s.imag)]
                               for s in continuous_poles(z_design, SAMPLE_PERIOD)],

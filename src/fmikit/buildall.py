@@ -33,7 +33,8 @@ SPECS: dict[str, FmuSpec] = {
                 ("supervisor", "fmikit"), data=("supervisor/data/*",), exclude=_HOST_ONLY),
         FmuSpec("MavEnvironment", "environment.fmu:MavEnvironmentSlave",
                 ("environment", "fmikit"), data=("environment/data/*",), exclude=_HOST_ONLY),
-        FmuSpec("MavSensors", "sensors.fmu:MavSensorsSlave", ("sensors", "environment", "fmikit"),
+        FmuSpec("MavSensors", "sensors.fmu:MavSensorsSlave",
+                ("sensors", "environment", "plant", "fmikit"),
                 data=("sensors/data/*",), exclude=_HOST_ONLY),
     )
 }

@@ -38,6 +38,7 @@ from typing import Any, NamedTuple
 
 from environment.noise import MAX_SEED, CounterNormal, exp
 from fmikit.component import ParameterError, SampleClock, Stepper
+from plant.dynamics import ground_velocity
 from sensors.interface import DECLARATION
 from sensors.params import CHANNELS
 
@@ -164,16 +165,6 @@ def _calculated(cfg: Config) -> dict:
 
 
 # ----------------------------------------------------------------------------- GPS
-def _ground_velocity(u) -> tuple[float, float]:
-    """North and east ground velocity [m/s]: R_nb(phi, theta, psi) [u, v, w] (3-2-1)."""
-    sf, cf = math.sin(u.phi), math.cos(u.phi)
-    st, ct = math.sin(u.theta), math.cos(u.theta)
-    sp, cp = math.sin(u.psi), math.cos(u.psi)
-    vn = ct * cp * u.u + (sf * st * cp - cf * sp) * u.v + (cf * st * cp + sf * sp) * u.w
-    ve = ct * sp * u.u + (sf * st * sp + cf * cp) * u.v + (cf * st * sp - sf * cp) * u.w
-    return vn, ve
-
-
 def _gps_bias_initial(cfg: Config, j: int) -> tuple:
     if cfg.gps_sigma == 0.0:
         return (0.0, 0.0)
@@ -196,7 +187,7 @@ def _gps_fix(cfg: Config, j: int, bias: tuple, u) -> tuple:
     if cfg.gps_noise != 0.0 or cfg.gps_sigma != 0.0:
         n = n + (bias[0] + cfg.gps_noise * z(GPS_STREAMS[0], j))
         e = e + (bias[1] + cfg.gps_noise * z(GPS_STREAMS[1], j))
-    vn, ve = _ground_velocity(u)
+    vn, ve = ground_velocity(u.u, u.v, u.w, u.phi, u.theta, u.psi)  # (the plant's R_nb rows)
     if cfg.gps_vel_noise != 0.0:
         vn = vn + cfg.gps_vel_noise * z(GPS_STREAMS[4], j)
         ve = ve + cfg.gps_vel_noise * z(GPS_STREAMS[5], j)

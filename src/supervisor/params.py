@@ -30,7 +30,7 @@ __all__ = [
     "ON_MISSED_CHOICES",
     "REACH_CHECK_CHOICES",
     "CHI_SOURCE_CHOICES",
-    "FLIGHT",
+    "flight_extensions",
     "FEASIBILITY_CHOICES",
     "MISSED_ARMING_CHOICES",
     "SupervisorParamError",
@@ -175,10 +175,15 @@ def min_turn_radius(airspeed: float, phi_max: float, g: float = G0) -> float:
     return airspeed**2 / (g * math.tan(phi_max))
 
 
-#: the flight configuration (issue 10): the data file's values where they differ from the
-#: paper defaults of SupervisorParams
-FLIGHT = {"reach_check": "any", "chi_source": "course", "rho_hysteresis": float(np.deg2rad(5.0)),
-          "missed_arming": "closing", "rollhold_extend": True}
+def flight_extensions(params: SupervisorParams | None = None) -> dict[str, Any]:
+    """The flight configuration's departures from the paper: the fields of `params` (the
+    data file, `load_params()`, when None) whose value differs from the paper's defaults
+    of SupervisorParams (for the same waypoints). Derived, not listed: the data file is
+    their one home."""
+    params = load_params() if params is None else params
+    paper = SupervisorParams(waypoints=params.waypoints)  # (derived fields derived alike)
+    return {f.name: getattr(params, f.name) for f in fields(SupervisorParams)
+            if getattr(params, f.name) != getattr(paper, f.name)}
 
 
 @dataclass(frozen=True)
@@ -217,9 +222,9 @@ class SupervisorParams:
     airspeed:       the airspeed the roll-hold turn radius refers to [m/s].
     rollhold_margin: hysteresis of the extension [m].
 
-    The field defaults are the paper's Algorithm I; `FLIGHT` lists the documented
-    extensions that make it robust, the defaults of the data file `data/supervisor.toml`
-    (`load_params`, the FMU's parameter start values).
+    The field defaults are the paper's Algorithm I; the data file `data/supervisor.toml`
+    (`load_params`, the FMU's parameter start values) turns on the documented extensions
+    that make it robust (`flight_extensions()` lists them).
     """
 
     waypoints: tuple[Waypoint, ...]
