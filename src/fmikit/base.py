@@ -48,6 +48,7 @@ import keyword
 import math
 import traceback
 from abc import abstractmethod
+from collections.abc import Iterable
 from operator import attrgetter
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
@@ -60,7 +61,8 @@ from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 from fmikit.component import SampleClock  # noqa: F401 - re-exported
 from fmikit.errors import FmuDefinitionError, FmuStateError, InputError
 
-__all__ = ["DISPLAY_UNITS", "UNITS", "FmuCallError", "MavFmuBase", "SampleClock"]
+__all__ = ["DISPLAY_UNITS", "UNITS", "FmuCallError", "MavFmuBase", "SampleClock",
+           "settable_states", "unit_definitions"]
 
 # Unit name -> SI base-unit exponents (FMI 2.0 <BaseUnit> attributes; `factor` for
 # non-SI units such as "deg"). "1" is dimensionless.
@@ -167,6 +169,27 @@ def settable_states(var: ScalarVariable) -> frozenset[int]:
                     and var.variability == Fmi2Variability.tunable):
         states.add(STEP)
     return frozenset(states)
+
+
+def unit_definitions(units: Iterable[tuple[str, str | None]]) -> Element | None:
+    """<UnitDefinitions> for the Real variables' (unit, displayUnit or None) pairs: each
+    unit once, sorted, with its base-unit exponents (UNITS) and display units
+    (DISPLAY_UNITS); None when there are no units."""
+    displays: dict[str, set[str]] = {}
+    for unit, shown in units:
+        displays.setdefault(unit, set())
+        if shown:
+            displays[unit].add(shown)
+    if not displays:
+        return None
+    defs = Element("UnitDefinitions")
+    for name in sorted(displays):
+        unit = SubElement(defs, "Unit", name=name)
+        SubElement(unit, "BaseUnit", {k: repr(float(v)) if k == "factor" else str(v)
+                                      for k, v in UNITS[name].items()})
+        for shown in sorted(displays[name]):
+            SubElement(unit, "DisplayUnit", name=shown, factor=repr(DISPLAY_UNITS[name][shown]))
+    return defs
 
 
 def _kind(var: ScalarVariable) -> str:
@@ -831,20 +854,10 @@ class MavFmuBase(Fmi2Slave):
         cs.set("canGetAndSetFMUstate", stateful)
         cs.set("canSerializeFMUstate", stateful)
 
-        used = sorted(set(self._units.values()))
-        displays: dict[str, set[str]] = {}
-        for name, attrs in self._real_attrs.items():
-            if "displayUnit" in attrs:
-                displays.setdefault(self._units[name], set()).add(attrs["displayUnit"])
-        if used:
-            defs = Element("UnitDefinitions")
-            for name in used:
-                unit = SubElement(defs, "Unit", name=name)
-                SubElement(unit, "BaseUnit", {k: repr(float(v)) if k == "factor" else str(v)
-                                              for k, v in UNITS[name].items()})
-                for shown in sorted(displays.get(name, ())):
-                    SubElement(unit, "DisplayUnit", name=shown,
-                               factor=repr(DISPLAY_UNITS[name][shown]))
+        defs = unit_definitions(
+            (unit, self._real_attrs.get(name, {}).get("displayUnit"))
+            for name, unit in self._units.items())
+        if defs is not None:
             root.insert(list(root).index(cs) + 1, defs)  # schema order: after CoSimulation
 
         variables = list(self.vars.values())

@@ -50,6 +50,8 @@ __all__ = [
     "ProjectMetadata",
     "build_fmu",
     "check_vendored_imports",
+    "STEP_AND_SET_RULES_HTML",
+    "documentation_model_html",
     "import_closure",
     "project_metadata",
     "rewrite_imports",
@@ -642,6 +644,18 @@ def _add_bytecode(fmu: Path) -> None:
             z.write(out, arcname=arc)
 
 
+STEP_AND_SET_RULES_HTML = """\
+<li>fmi2DoStep: currentCommunicationPoint = where the last step ended (startTime at
+first), communicationStepSize finite and &gt; 0, every Real input finite. With
+canHandleVariableCommunicationStepSize = false: one constant step per run, a whole
+number of DefaultExperiment stepSize.</li>
+<li>fmi2Set*: parameters and inputs when instantiated or in initialization mode; after
+initialization only inputs (and tunable parameters). Never outputs, calculated
+parameters or constants.</li>
+"""
+"""The fmi2DoStep and fmi2Set* rules, as both builds enforce them (fmikit.base, the native
+shell): two <li> of the "What a host may and may not do" list of documentation/index.html."""
+
 _HOST_RULES = """\
 <h2>What a host may and may not do</h2>
 <p>The FMU enforces the FMI 2.0 co-simulation state machine and the causality and
@@ -654,18 +668,43 @@ pythonfmu drops every message otherwise.</p>
 <li>Sequence: fmi2Instantiate, fmi2SetupExperiment (once), fmi2EnterInitializationMode,
 fmi2ExitInitializationMode, fmi2DoStep ..., fmi2Terminate, fmi2FreeInstance
 (fmi2Reset returns to Instantiated).</li>
-<li>fmi2DoStep: currentCommunicationPoint = where the last step ended (startTime at
-first), communicationStepSize finite and &gt; 0, every Real input finite. With
-canHandleVariableCommunicationStepSize = false: one constant step per run, a whole
-number of DefaultExperiment stepSize.</li>
-<li>fmi2Set*: parameters and inputs when instantiated or in initialization mode; after
-initialization only inputs (and tunable parameters). Never outputs, calculated
-parameters or constants.</li>
+""" + STEP_AND_SET_RULES_HTML + """\
 <li>After fmi2Fatal call nothing more on the instance. Do not call anything after
 fmi2FreeInstance: pythonfmu 0.7.0 cannot detect a freed instance (a crash).</li>
 <li>The GUID passed to fmi2Instantiate is not checked: pythonfmu 0.7.0 does not pass it
 to Python.</li>
 </ul>
+"""
+
+
+def documentation_model_html(md: Any) -> str:
+    """The end of an FMU's documentation/index.html, from its modelDescription (`md`, fmpy's
+    read_model_description): "Defaults and capabilities" (DefaultExperiment, the
+    CoSimulation flags) and the table of the variables. Shared by the pythonfmu and the
+    native builds (native.build)."""
+    e = html.escape
+    ex = md.defaultExperiment
+    cs = md.coSimulation
+    rows = []
+    for v in md.modelVariables:
+        cells = [v.name, str(v.valueReference), v.causality, v.variability, v.type,
+                 v.unit or "", v.displayUnit or "", "" if v.min is None else str(v.min),
+                 "" if v.max is None else str(v.max), "" if v.start is None else str(v.start),
+                 v.description or ""]
+        rows.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
+    return f"""<h2>Defaults and capabilities</h2>
+<p>DefaultExperiment: startTime {e(str(ex.startTime if ex else ""))} s, stopTime
+{e(str(ex.stopTime if ex else ""))} s (a component-level default; a master sets the
+mission's own duration), stepSize {e(str(ex.stepSize if ex else ""))} s.
+canHandleVariableCommunicationStepSize = {str(cs.canHandleVariableCommunicationStepSize).lower()},
+canGetAndSetFMUstate = {str(cs.canGetAndSetFMUstate).lower()},
+canSerializeFMUstate = {str(cs.canSerializeFMUstate).lower()}.</p>
+<h2>Variables</h2>
+<table border="1">
+<tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th>
+<th>displayUnit</th><th>min</th><th>max</th><th>start</th><th>description</th></tr>
+{chr(10).join(rows)}
+</table>
 """
 
 
@@ -680,15 +719,6 @@ def _add_documentation(fmu: Path, spec: FmuSpec, meta: ProjectMetadata) -> None:
     md = read_model_description(str(fmu), validate=False)
     e = html.escape
     py = ".".join(map(str, meta.python))
-    ex = md.defaultExperiment
-    rows = []
-    for v in md.modelVariables:
-        cells = [v.name, str(v.valueReference), v.causality, v.variability, v.type,
-                 v.unit or "", v.displayUnit or "", "" if v.min is None else str(v.min),
-                 "" if v.max is None else str(v.max), "" if v.start is None else str(v.start),
-                 v.description or ""]
-        rows.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
-    cs = md.coSimulation
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(md.modelName)}</title></head>
 <body>
@@ -710,20 +740,7 @@ on PATH. No macOS binary.</li>
 0.7.0's exit-time finalizer can abort the process).</li>
 </ul>
 {_HOST_RULES}
-<h2>Defaults and capabilities</h2>
-<p>DefaultExperiment: startTime {e(str(ex.startTime if ex else ""))} s, stopTime
-{e(str(ex.stopTime if ex else ""))} s (a component-level default; a master sets the
-mission's own duration), stepSize {e(str(ex.stepSize if ex else ""))} s.
-canHandleVariableCommunicationStepSize = {str(cs.canHandleVariableCommunicationStepSize).lower()},
-canGetAndSetFMUstate = {str(cs.canGetAndSetFMUstate).lower()},
-canSerializeFMUstate = {str(cs.canSerializeFMUstate).lower()}.</p>
-<h2>Variables</h2>
-<table border="1">
-<tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th>
-<th>displayUnit</th><th>min</th><th>max</th><th>start</th><th>description</th></tr>
-{chr(10).join(rows)}
-</table>
-</body></html>
+{documentation_model_html(md)}</body></html>
 """
     with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as z:
         z.writestr("documentation/index.html", page)

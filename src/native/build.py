@@ -32,6 +32,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmikit.build import STEP_AND_SET_RULES_HTML
 from fmikit.errors import FmuBuildError
 
 __all__ = ["CFLAGS", "C_DIR", "NativeSpec", "build_native_fmu", "compile_flags",
@@ -219,13 +220,7 @@ others need loggingOn (and their category: fmi2SetDebugLogging).</p>
 <li>Sequence: fmi2Instantiate (the GUID is checked), fmi2SetupExperiment (once),
 fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2DoStep ..., fmi2Terminate,
 fmi2FreeInstance; fmi2Reset returns to Instantiated.</li>
-<li>fmi2DoStep: currentCommunicationPoint = where the last step ended (startTime at
-first), communicationStepSize finite and &gt; 0, every Real input finite. With
-canHandleVariableCommunicationStepSize = false: one constant step per run, a whole
-number of DefaultExperiment stepSize.</li>
-<li>fmi2Set*: parameters and inputs when instantiated or in initialization mode; after
-initialization only inputs (and tunable parameters). Never outputs, calculated
-parameters or constants.</li>
+""" + STEP_AND_SET_RULES_HTML + """\
 <li>FMU state: fmi2GetFMUstate / fmi2SetFMUstate / serialization cover the whole instance
 (the state machine, every variable, the model's state); a serialized state restores in
 any instance of the same build (the GUID is checked) on the same platform.</li>
@@ -238,16 +233,10 @@ logAll, logFmiCalls (every FMI call), logEvents (what the component decides).</l
 def _documentation(stage: Path, spec: NativeSpec, meta: dict[str, str]) -> None:
     from fmpy import read_model_description
 
+    from fmikit.build import documentation_model_html
+
     md = read_model_description(str(stage / "modelDescription.xml"), validate=False)
     e = html.escape
-    rows = []
-    for v in md.modelVariables:
-        cells = [v.name, str(v.valueReference), v.causality, v.variability, v.type,
-                 v.unit or "", v.displayUnit or "", "" if v.min is None else str(v.min),
-                 "" if v.max is None else str(v.max), "" if v.start is None else str(v.start),
-                 v.description or ""]
-        rows.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
-    ex = md.defaultExperiment
     notes = "".join(f"<li>{e(n)}</li>" for n in spec.notes)
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(md.modelName)}</title></head>
@@ -267,21 +256,7 @@ results equal to this build's.</li>
 {notes}
 </ul>
 {_RULES}
-<h2>Defaults and capabilities</h2>
-<p>DefaultExperiment: startTime {e(str(ex.startTime))} s, stopTime {e(str(ex.stopTime))} s
-(a component-level default; a master sets the mission's own duration), stepSize
-{e(str(ex.stepSize))} s.
-canHandleVariableCommunicationStepSize =
-{str(md.coSimulation.canHandleVariableCommunicationStepSize).lower()},
-canGetAndSetFMUstate = {str(md.coSimulation.canGetAndSetFMUstate).lower()},
-canSerializeFMUstate = {str(md.coSimulation.canSerializeFMUstate).lower()}.</p>
-<h2>Variables</h2>
-<table border="1">
-<tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th>
-<th>displayUnit</th><th>min</th><th>max</th><th>start</th><th>description</th></tr>
-{chr(10).join(rows)}
-</table>
-</body></html>
+{documentation_model_html(md)}</body></html>
 """
     (stage / "documentation" / "index.html").write_text(page, encoding="utf-8")
 

@@ -4,8 +4,10 @@ the native FMU's modelDescription.xml and the C table of its variables (`<Model>
 The FMI attributes follow exactly what the pythonfmu build derives from the same
 declaration (`fmikit.slave.StepperSlave` registering through `fmikit.base.MavFmuBase`):
 value reference = position in the declaration; variability and initial from the causality
-(MavFmuBase._defaults); the states in which fmi2Set* may set a variable
-(fmikit.base.settable_states); units, display units, min/max, DefaultExperiment,
+(MavFmuBase._defaults), the states in which fmi2Set* may set a variable
+(fmikit.base.settable_states) and the kind the messages name (fmikit.base._kind), all
+computed by fmikit.base itself on the variable as the pythonfmu build registers it; units
+and display units (fmikit.base.unit_definitions), min/max, DefaultExperiment,
 ModelStructure (no direct feedthrough; InitialUnknowns). tests/test_native_modeldesc.py
 compares the two modelDescriptions; they differ only where `INTENDED_DIFFERENCES` says.
 """
@@ -51,9 +53,6 @@ INTENDED_DIFFERENCES = {
     "SourceFiles": "the C sources in sources/ (FMI 2.0 section 4.3.1)",
 }
 
-_CONTINUOUS = {"Real": "continuous"}
-
-
 @dataclass(frozen=True)
 class FmiVar:
     """One variable as FMI sees it."""
@@ -74,55 +73,36 @@ class FmiVar:
                 or self.variability == "constant")
 
 
-def _defaults(v: Var) -> tuple[str, str | None]:
-    """(variability, initial) as fmikit.base.MavFmuBase._defaults gives them."""
-    continuous = _CONTINUOUS.get(v.type, "discrete")
-    variability = v.variability
-    if v.causality in ("parameter", "calculatedParameter"):
-        variability = variability or "fixed"
-        initial = "exact" if v.causality == "parameter" else "calculated"
-    elif variability == "constant":
-        initial = "exact"
-    else:
-        variability = variability or continuous
-        initial = None if v.causality == "input" else "calculated"
-    return variability, initial
+def _registered(v: Var):
+    """`v` as the pythonfmu build registers it (fmikit.base.MavFmuBase.add): a pythonfmu
+    ScalarVariable whose variability and initial MavFmuBase._defaults filled in."""
+    from pythonfmu import variables
+    from pythonfmu.enums import Fmi2Causality, Fmi2Variability
 
+    from fmikit.base import MavFmuBase
 
-def _settable(v: Var, variability: str, initial: str | None) -> frozenset[str]:
-    """fmikit.base.settable_states, by state name."""
-    if variability == "constant":
-        return frozenset()
-    states = set()
-    is_input = v.causality == "input"
-    if is_input or initial in ("exact", "approx"):
-        states.add("Instantiated")
-    if is_input or initial == "exact":
-        states.add("Initialization Mode")
-    if is_input or (v.causality == "parameter" and variability == "tunable"):
-        states.add("stepComplete")
-    return frozenset(states)
-
-
-def _kind(v: Var, variability: str) -> str:
-    c = v.causality
-    if c in ("parameter", "calculatedParameter"):
-        c = f"{variability} {c}"
-    elif variability == "constant":
-        c = f"constant {c}"
-    return ("an " if c[0] in "aeiou" else "a ") + c
+    cls = getattr(variables, v.type)
+    causality = Fmi2Causality[v.causality]
+    variability, initial = MavFmuBase._defaults(
+        cls, causality, Fmi2Variability[v.variability] if v.variability else None, None)
+    return cls(v.name, causality=causality, description=v.description,
+               variability=variability, initial=initial)
 
 
 def fmi_variables(decl: Declaration) -> list[FmiVar]:
     """The declaration's variables with their FMI attributes, in value-reference order."""
+    from fmikit.base import STATE_NAMES, _kind, settable_states
+
     slots: dict[str, int] = {}
     out = []
     for vr, v in enumerate(decl.variables):
-        variability, initial = _defaults(v)
+        sv = _registered(v)
         slot = slots.get(v.type, 0)
         slots[v.type] = slot + 1
-        out.append(FmiVar(vr, v, variability, initial, _settable(v, variability, initial),
-                          _kind(v, variability), slot))
+        out.append(FmiVar(vr, v, sv.variability.name,
+                          None if sv.initial is None else sv.initial.name,
+                          frozenset(STATE_NAMES[s] for s in settable_states(sv)),
+                          _kind(sv), slot))
     return out
 
 
@@ -145,7 +125,7 @@ def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, st
 
     metadata: generationTool, generationDateAndTime, description, author, license,
     version, copyright (the model-level attributes after guid)."""
-    from fmikit.base import DISPLAY_UNITS, UNITS
+    from fmikit.base import unit_definitions
 
     fvars = fmi_variables(decl)
     attrib = {"fmiVersion": "2.0", "modelName": decl.model_name, "guid": guid,
@@ -166,20 +146,10 @@ def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, st
     files = SubElement(cs, "SourceFiles")
     for name in source_files:
         SubElement(files, "File", name=name)
-    used = sorted({v.unit for v in decl.variables if v.type == "Real"})
-    displays: dict[str, set[str]] = {}
-    for v in decl.variables:
-        if v.type == "Real" and v.display_unit:
-            displays.setdefault(v.unit, set()).add(v.display_unit)
-    if used:
-        defs = SubElement(root, "UnitDefinitions")
-        for name in used:
-            unit = SubElement(defs, "Unit", name=name)
-            SubElement(unit, "BaseUnit", {k: repr(float(x)) if k == "factor" else str(x)
-                                          for k, x in UNITS[name].items()})
-            for shown in sorted(displays.get(name, ())):
-                SubElement(unit, "DisplayUnit", name=shown,
-                           factor=repr(DISPLAY_UNITS[name][shown]))
+    defs = unit_definitions((v.unit, v.display_unit) for v in decl.variables
+                            if v.type == "Real")
+    if defs is not None:
+        root.append(defs)
     cats = SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES:
         SubElement(cats, "Category", name=name, description=text)

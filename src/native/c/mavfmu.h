@@ -97,7 +97,9 @@ typedef struct {
 #define MAV_SERVICE static
 #endif
 MAV_SERVICE int mav_fail(MavInstance *m, const char *type, const char *fmt, ...);
-MAV_SERVICE void mav_log_event(MavInstance *m, const char *fmt, ...);
+MAV_SERVICE void mav_log(MavInstance *m, int category, const char *fmt, ...);
+/* category logEvents: what a component decides */
+#define mav_log_event(m, ...) mav_log((m), MAV_LOG_EVENTS, __VA_ARGS__)
 MAV_SERVICE const char *mav_repr(double x, char buf[40]);
 MAV_SERVICE char *mav_format(const char *fmt, ...);
 MAV_SERVICE void mav_str_repr(const char *s, char *out, size_t cap);

@@ -46,6 +46,10 @@ static const char *const MAV_TYPE_NAMES[4] = {"Real", "Integer", "Boolean", "Str
 #define RULE_STATES "FMI 2.0 section 4.2.4, co-simulation state machine"
 #define RULE_SET "FMI 2.0 section 4.2.4: fmi2Set* is allowed"
 #define RULE_STEP "FMI 2.0 section 4.2.2"
+/* a call refused in state Error (fmi2DoStep says it its own way); %s: m->failure */
+#define REFUSED_IN_ERROR                                                                   \
+    "refused: the instance is in state Error since '%s'; after fmi2Error FMI 2.0 (section " \
+    "2.1.3) allows only fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance"
 
 /* ------------------------------------------------------------------ small helpers */
 static char *mav_strdup(const char *s) {
@@ -161,15 +165,18 @@ static char *mav_format(const char *fmt, ...) {
 }
 
 /* ------------------------------------------------------------------ logging */
+/* a message below fmi2Error in `category` reaches the logger (loggingOn, the category or
+ * logAll enabled) */
+static int mav_wants(const MavInstance *m, int category) {
+    return m->logging_on && (m->categories & (MAV_BIT(category) | MAV_BIT(MAV_LOG_ALL)));
+}
+
 /* hand `text` to the host's logger, '%' doubled, as the format string */
 static void mav_emit(MavInstance *m, fmi2Status status, int category, const char *text) {
     size_t n = 0, k, j = 0;
     char *esc;
     if (!m->logger) return;
-    if (status < fmi2Error) {
-        if (!m->logging_on) return;
-        if (!(m->categories & (MAV_BIT(category) | MAV_BIT(MAV_LOG_ALL)))) return;
-    }
+    if (status < fmi2Error && !mav_wants(m, category)) return;
     for (k = 0; text[k]; ++k) n += text[k] == '%' ? 2 : 1;
     esc = (char *)malloc(n + 1);
     if (!esc) {
@@ -186,39 +193,24 @@ static void mav_emit(MavInstance *m, fmi2Status status, int category, const char
     free(esc);
 }
 
-static int mav_wants(const MavInstance *m, int category) {
-    return m->logging_on && (m->categories & (MAV_BIT(category) | MAV_BIT(MAV_LOG_ALL)));
-}
-
-/* category logFmiCalls: one line per FMI call, "<Model> '<instance>' fmi2X(args)" */
-static void mav_trace(MavInstance *m, const char *fmt, ...) {
-    va_list ap;
-    char *call, *text;
-    if (!mav_wants(m, MAV_LOG_CALLS)) return;
-    va_start(ap, fmt);
-    call = mav_vformat(fmt, ap);
-    va_end(ap);
-    if (!call) return;
-    text = mav_format("%s '%s' %s", MAV_MODEL_NAME, m->name, call);
-    if (text) mav_emit(m, fmi2OK, MAV_LOG_CALLS, text);
-    free(text);
-    free(call);
-}
-
-/* category logEvents: what a component decides (the model code calls it) */
-static void mav_log_event(MavInstance *m, const char *fmt, ...) {
+/* "<Model> '<instance>' <what>" with fmi2OK in `category`: logFmiCalls, one line per FMI
+ * call (mav_trace: "fmi2X(args)"), and logEvents, what a component decides (the model
+ * code's mav_log_event) */
+static void mav_log(MavInstance *m, int category, const char *fmt, ...) {
     va_list ap;
     char *what, *text;
-    if (!mav_wants(m, MAV_LOG_EVENTS)) return;
+    if (!mav_wants(m, category)) return;
     va_start(ap, fmt);
     what = mav_vformat(fmt, ap);
     va_end(ap);
     if (!what) return;
     text = mav_format("%s '%s' %s", MAV_MODEL_NAME, m->name, what);
-    if (text) mav_emit(m, fmi2OK, MAV_LOG_EVENTS, text);
+    if (text) mav_emit(m, fmi2OK, category, text);
     free(text);
     free(what);
 }
+
+#define mav_trace(m, ...) mav_log((m), MAV_LOG_CALLS, __VA_ARGS__)
 
 /* memory ran out: state Fatal, fmi2Fatal */
 static fmi2Status mav_fatal(MavInstance *m, const char *call) {
@@ -296,10 +288,7 @@ static int mav_expect(MavInstance *m, const char *call, unsigned allowed, fmi2St
         return 0;
     }
     if (m->state == MAV_ERROR) {
-        *st = mav_refuse(m, call, "refused: the instance is in state Error since '%s'; "
-                                  "after fmi2Error FMI 2.0 (section 2.1.3) allows only "
-                                  "fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance",
-                         m->failure ? m->failure : "?");
+        *st = mav_refuse(m, call, REFUSED_IN_ERROR, m->failure ? m->failure : "?");
         return 0;
     }
     ok[0] = '\0';
@@ -332,6 +321,17 @@ static void mav_release_strings(MavInstance *m) {
         free(m->s[k]);
         m->s[k] = NULL;
     }
+}
+
+/* free what the instance's data owns: the String variables, the model data (and what it
+ * owns), the failure text */
+static void mav_release_data(MavInstance *m) {
+    mav_release_strings(m);
+    if (m->md) model_release(m);
+    free(m->md);
+    m->md = NULL;
+    free(m->failure);
+    m->failure = NULL;
 }
 
 /* every variable at its start value, the model data zeroed; 0, or -1 out of memory */
@@ -377,10 +377,8 @@ static int mav_check_vrs(MavInstance *m, const char *call, const fmi2ValueRefere
     }
     if (!set) return 1;
     if (m->state == MAV_ERROR && nvr > 0) {
-        *st = mav_refuse(m, call, "refused: the instance is in state Error since '%s'; after "
-                                  "fmi2Error FMI 2.0 (section 2.1.3) allows only fmi2Get*, "
-                                  "fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance; the value "
-                                  "was not applied", m->failure ? m->failure : "?");
+        *st = mav_refuse(m, call, REFUSED_IN_ERROR "; the value was not applied",
+                         m->failure ? m->failure : "?");
         return 0;
     }
     for (k = 0; k < nvr; ++k) {
@@ -521,12 +519,9 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     if (!m) return;
     mav_trace(m, "fmi2FreeInstance()");
     m->magic = 0;
-    mav_release_strings(m);
-    if (m->md) model_release(m);
-    free(m->md);
+    mav_release_data(m);
     free(m->name);
     free(m->resources);
-    free(m->failure);
     free(m);
 }
 
@@ -699,13 +694,23 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
 }
 
 /* ------------------------------------------------------------------ stepping */
-static fmi2Status mav_step_refused(MavInstance *m, double t, double dt, const char *why) {
-    char a[40], b[40];
-    return mav_error_text(
-        m, mav_format("%s '%s' fmi2DoStep(t=%s s, dt=%s s) refused: %s; nothing was "
-                      "computed (fmi2Error: the instance is now in state Error; "
-                      "fmi2SetFMUstate to a saved state, fmi2Reset or fmi2FreeInstance)",
-                      MAV_MODEL_NAME, m->name, mav_repr(t, a), mav_repr(dt, b), why));
+#define STEP_CALL "fmi2DoStep(t=%s s, dt=%s s)" /* how a refusal or failure names it */
+
+/* "<Model> '<instance>' fmi2DoStep(t=.. s, dt=.. s) refused: <why>; nothing was computed
+ * (...)" as an error, <why> from the printf format `fmt` */
+static fmi2Status mav_step_refused(MavInstance *m, double t, double dt, const char *fmt, ...) {
+    va_list ap;
+    char a[40], b[40], *why, *text;
+    va_start(ap, fmt);
+    why = mav_vformat(fmt, ap);
+    va_end(ap);
+    if (!why) return mav_fatal(m, "fmi2DoStep");
+    text = mav_format("%s '%s' " STEP_CALL " refused: %s; nothing was computed (fmi2Error: "
+                      "the instance is now in state Error; fmi2SetFMUstate to a saved "
+                      "state, fmi2Reset or fmi2FreeInstance)",
+                      MAV_MODEL_NAME, m->name, mav_repr(t, a), mav_repr(dt, b), why);
+    free(why);
+    return mav_error_text(m, text);
 }
 
 /* canHandleVariableCommunicationStepSize = false: one constant step, a whole number of
@@ -728,7 +733,6 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     MavInstance *m = mav_of(c);
     const double t = currentCommunicationPoint, dt = communicationStepSize;
     char a[40], b[40];
-    char *why;
     fmi2Status st;
     int k;
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -737,48 +741,36 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
         mav_trace(m, "fmi2DoStep(t=%s, dt=%s)", mav_repr(t, a), mav_repr(dt, b));
     if (m->state != MAV_STEP) {
         if (m->state == MAV_FATAL) return fmi2Fatal;
-        if (m->state == MAV_ERROR) {
-            why = mav_format("the instance is in state Error since '%s'; call fmi2Reset, or "
-                             "fmi2SetFMUstate to a saved state",
-                             m->failure ? m->failure : "?");
-        } else {
-            why = mav_format("called in state %s; fmi2DoStep is allowed only after "
-                             "fmi2ExitInitializationMode and before fmi2Terminate (%s)",
-                             MAV_STATE_NAMES[m->state], RULE_STATES);
-        }
-        if (!why) return mav_fatal(m, "fmi2DoStep");
-        st = mav_step_refused(m, t, dt, why);
-        free(why);
-        return st;
+        if (m->state == MAV_ERROR)
+            return mav_step_refused(m, t, dt, "the instance is in state Error since '%s'; "
+                                              "call fmi2Reset, or fmi2SetFMUstate to a saved "
+                                              "state", m->failure ? m->failure : "?");
+        return mav_step_refused(m, t, dt, "called in state %s; fmi2DoStep is allowed only "
+                                          "after fmi2ExitInitializationMode and before "
+                                          "fmi2Terminate (%s)",
+                                MAV_STATE_NAMES[m->state], RULE_STATES);
     }
     if (!(dt > 0.0 && dt < INFINITY))
         return mav_step_refused(m, t, dt, "communicationStepSize must be finite and > 0 "
                                           "(" RULE_STEP "; FMI 2.0 has no zero step: FMI 1.0 "
                                           "used one for event iteration, FMI 2.0 has "
                                           "initialization mode)");
-    if (!(fabs(t - m->t_next) <= MAV_TIME_RTOL * (1.0 + fabs(m->t_next)))) {
-        why = mav_format("currentCommunicationPoint must be %s s, where the last step ended "
-                         "(startTime before the first step; %s)", mav_repr(m->t_next, a),
-                         RULE_STEP);
-        if (!why) return mav_fatal(m, "fmi2DoStep");
-        st = mav_step_refused(m, t, dt, why);
-        free(why);
-        return st;
-    }
+    if (!(fabs(t - m->t_next) <= MAV_TIME_RTOL * (1.0 + fabs(m->t_next))))
+        return mav_step_refused(m, t, dt, "currentCommunicationPoint must be %s s, where the "
+                                          "last step ended (startTime before the first "
+                                          "step; %s)", mav_repr(m->t_next, a), RULE_STEP);
     if (!MAV_VARIABLE_STEP && !mav_fixed_step_ok(m, dt)) {
         if (m->has_dt)
-            why = mav_format("the communication step must stay %s s, the step of this run "
-                             "(canHandleVariableCommunicationStepSize = false, FMI 2.0 "
-                             "section 4.3.1)", mav_repr(m->dt, a));
-        else
-            why = mav_format("the communication step must be a whole number of the "
-                             "component's %s s period (canHandleVariableCommunicationStepSize "
-                             "= false; DefaultExperiment stepSize)",
-                             mav_repr(MAV_FIXED_PERIOD, a));
-        if (!why) return mav_fatal(m, "fmi2DoStep");
-        st = mav_step_refused(m, t, dt, why);
-        free(why);
-        return st;
+            return mav_step_refused(m, t, dt, "the communication step must stay %s s, the "
+                                              "step of this run "
+                                              "(canHandleVariableCommunicationStepSize = "
+                                              "false, FMI 2.0 section 4.3.1)",
+                                    mav_repr(m->dt, a));
+        return mav_step_refused(m, t, dt, "the communication step must be a whole number of "
+                                          "the component's %s s period "
+                                          "(canHandleVariableCommunicationStepSize = false; "
+                                          "DefaultExperiment stepSize)",
+                                mav_repr(MAV_FIXED_PERIOD, a));
     }
     for (k = 0; k < MAV_N_STEP_INPUTS; ++k) {
         const MavVar *v = &MAV_VARS[MAV_STEP_INPUTS[k]];
@@ -798,16 +790,12 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
                                         w->name, mav_repr(m->r[w->slot], a));
                 if (pos >= sizeof list) break;
             }
-            why = mav_format("%s is not finite; the step would compute garbage from it",
-                             list);
-            if (!why) return mav_fatal(m, "fmi2DoStep");
-            st = mav_step_refused(m, t, dt, why);
-            free(why);
-            return st;
+            return mav_step_refused(m, t, dt, "%s is not finite; the step would compute "
+                                              "garbage from it", list);
         }
     }
     if (model_step(m, t, dt) != 0) {
-        char *call = mav_format("fmi2DoStep(t=%s s, dt=%s s)", mav_repr(t, a), mav_repr(dt, b));
+        char *call = mav_format(STEP_CALL, mav_repr(t, a), mav_repr(dt, b));
         if (!call) return mav_fatal(m, "fmi2DoStep");
         st = mav_model_failed(m, call);
         free(call);
@@ -867,57 +855,30 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
                       "refused: providesDirectionalDerivative = false");
 }
 
-FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s,
-                                     fmi2Status *value) {
-    BEGIN("fmi2GetStatus", ALL_BUT_FATAL)
-    (void)s;
-    (void)value;
-    mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, "fmi2GetStatus: no asynchronous step (fmi2DoStep "
-                                              "never returns fmi2Pending): no status to give");
-    return fmi2Discard;
-}
-
-FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s,
-                                         fmi2Real *value) {
-    BEGIN("fmi2GetRealStatus", ALL_BUT_FATAL)
-    if (s == fmi2LastSuccessfulTime && value) {
-        *value = m->t_next; /* where the last successful step ended */
-        return fmi2OK;
+/* fmi2Get<Type>Status: the status kind KNOWN (an expression of s, 0: none) answered
+ * with ANSWER; any other kind, or value NULL, fmi2Discard with a logStatusDiscard line
+ * "<FN>: <WHY>" */
+#define STATUS_GETTER(FN, CTYPE, KNOWN, ANSWER, WHY)                                        \
+    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2StatusKind s, CTYPE *value) {     \
+        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
+        (void)s;                                                                           \
+        if ((KNOWN) && value) {                                                            \
+            *value = (ANSWER);                                                             \
+            return fmi2OK;                                                                 \
+        }                                                                                  \
+        mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, #FN ": " WHY);                           \
+        return fmi2Discard;                                                                \
     }
-    mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, "fmi2GetRealStatus: only fmi2LastSuccessfulTime "
-                                              "is available");
-    return fmi2Discard;
-}
-
-FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
-                                            fmi2Integer *value) {
-    BEGIN("fmi2GetIntegerStatus", ALL_BUT_FATAL)
-    (void)s;
-    (void)value;
-    mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, "fmi2GetIntegerStatus: no integer status");
-    return fmi2Discard;
-}
-
-FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
-                                            fmi2Boolean *value) {
-    BEGIN("fmi2GetBooleanStatus", ALL_BUT_FATAL)
-    if (s == fmi2Terminated && value) {
-        *value = fmi2False; /* the FMU never asks to end the simulation */
-        return fmi2OK;
-    }
-    mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, "fmi2GetBooleanStatus: only fmi2Terminated is "
-                                              "available");
-    return fmi2Discard;
-}
-
-FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
-                                           fmi2String *value) {
-    BEGIN("fmi2GetStringStatus", ALL_BUT_FATAL)
-    (void)s;
-    (void)value;
-    mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, "fmi2GetStringStatus: no string status");
-    return fmi2Discard;
-}
+STATUS_GETTER(fmi2GetStatus, fmi2Status, 0, fmi2OK, "no asynchronous step (fmi2DoStep never "
+              "returns fmi2Pending): no status to give")
+STATUS_GETTER(fmi2GetRealStatus, fmi2Real, s == fmi2LastSuccessfulTime,
+              m->t_next /* where the last successful step ended */,
+              "only fmi2LastSuccessfulTime is available")
+STATUS_GETTER(fmi2GetIntegerStatus, fmi2Integer, 0, 0, "no integer status")
+STATUS_GETTER(fmi2GetBooleanStatus, fmi2Boolean, s == fmi2Terminated,
+              fmi2False /* the FMU never asks to end the simulation */,
+              "only fmi2Terminated is available")
+STATUS_GETTER(fmi2GetStringStatus, fmi2String, 0, NULL, "no string status")
 
 /* ------------------------------------------------------------------ FMU state */
 static void mav_put(MavBuf *b, const void *p, size_t n) {
@@ -1027,10 +988,9 @@ static int mav_deserialize(MavInstance *m, const unsigned char *data, size_t siz
     MavReader r = {data, size, 0, 0};
     MavInstance tmp;
     char tag[8];
-    char *guid, *strings[MAV_LEN(MAV_N_STRING)];
+    char *guid;
     int k, null;
     uint32_t state;
-    memset(strings, 0, sizeof strings);
     *why = "it is not a serialized state of this FMU";
     mav_get(&r, tag, sizeof tag);
     if (r.bad || memcmp(tag, MAV_STATE_TAG, sizeof tag) != 0) return -1;
@@ -1049,6 +1009,7 @@ static int mav_deserialize(MavInstance *m, const unsigned char *data, size_t siz
     tmp = *m;
     tmp.md = calloc(1, sizeof(MODEL_DATA_TYPE));
     tmp.failure = NULL;
+    memset(tmp.s, 0, sizeof tmp.s); /* the strings read, not m's */
     if (!tmp.md) {
         *why = "out of memory";
         return -1;
@@ -1066,16 +1027,13 @@ static int mav_deserialize(MavInstance *m, const unsigned char *data, size_t siz
     mav_get(&r, tmp.i, sizeof(fmi2Integer) * MAV_N_INTEGER);
     mav_get(&r, tmp.b, sizeof(fmi2Boolean) * MAV_N_BOOLEAN);
     for (k = 0; k < MAV_N_STRING; ++k) {
-        strings[k] = mav_get_str(&r, &null);
-        if (!strings[k]) r.bad = 1; /* variables are never NULL */
+        tmp.s[k] = mav_get_str(&r, &null);
+        if (!tmp.s[k]) r.bad = 1; /* variables are never NULL */
     }
     if (!r.bad && state <= MAV_TERMINATED && model_load(&tmp, &r) == 0 && !r.bad &&
         r.pos == r.size) {
         /* commit */
-        mav_release_strings(m);
-        model_release(m);
-        free(m->md);
-        free(m->failure);
+        mav_release_data(m);
         m->md = tmp.md;
         m->failure = tmp.failure;
         m->state = tmp.state;
@@ -1088,13 +1046,10 @@ static int mav_deserialize(MavInstance *m, const unsigned char *data, size_t siz
         memcpy(m->r, tmp.r, sizeof m->r);
         memcpy(m->i, tmp.i, sizeof m->i);
         memcpy(m->b, tmp.b, sizeof m->b);
-        for (k = 0; k < MAV_N_STRING; ++k) m->s[k] = strings[k];
+        memcpy(m->s, tmp.s, sizeof m->s);
         return 0;
     }
-    model_release(&tmp);
-    free(tmp.md);
-    free(tmp.failure);
-    for (k = 0; k < MAV_N_STRING; ++k) free(strings[k]);
+    mav_release_data(&tmp);
     *why = "it is truncated or damaged";
     return -1;
 }
@@ -1198,6 +1153,7 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c,
     MavState *st;
     MavInstance probe;
     const char *why;
+    int bad;
     BEGIN("fmi2DeSerializeFMUstate", ALL_BUT_FATAL)
     if (!serializedState || !FMUstate)
         return mav_refuse(m, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
@@ -1206,14 +1162,9 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c,
     probe.magic = MAV_MAGIC;
     probe.md = calloc(1, sizeof(MODEL_DATA_TYPE));
     if (!probe.md) return mav_fatal(m, "fmi2DeSerializeFMUstate");
-    if (mav_deserialize(&probe, (const unsigned char *)serializedState, size, &why) != 0) {
-        free(probe.md);
-        return mav_refuse(m, "fmi2DeSerializeFMUstate", "refused: %s", why);
-    }
-    mav_release_strings(&probe);
-    model_release(&probe);
-    free(probe.md);
-    free(probe.failure);
+    bad = mav_deserialize(&probe, (const unsigned char *)serializedState, size, &why) != 0;
+    mav_release_data(&probe);
+    if (bad) return mav_refuse(m, "fmi2DeSerializeFMUstate", "refused: %s", why);
     st = (MavState *)calloc(1, sizeof *st);
     if (st) st->data = (unsigned char *)malloc(size ? size : 1);
     if (!st || !st->data) {

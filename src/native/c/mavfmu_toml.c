@@ -89,11 +89,15 @@ static TomlValue *toml_lookup(const TomlValue *t, const char *key) {
 }
 
 /* ------------------------------------------------------------------ UTF-8 */
-/* length of the valid UTF-8 sequence at s (1..4), 0 if invalid */
-static int toml_utf8_len(const unsigned char *s, const unsigned char *end) {
+/* length of the valid UTF-8 sequence at s (1..4), 0 if invalid; its code point in *out */
+static int toml_utf8_decode(const unsigned char *s, const unsigned char *end,
+                            unsigned long *out) {
     unsigned c = s[0], cp;
     int n, k;
-    if (c < 0x80) return 1;
+    if (c < 0x80) {
+        *out = c;
+        return 1;
+    }
     if (c >= 0xc2 && c <= 0xdf) n = 2, cp = c & 0x1f;
     else if (c >= 0xe0 && c <= 0xef) n = 3, cp = c & 0x0f;
     else if (c >= 0xf0 && c <= 0xf4) n = 4, cp = c & 0x07;
@@ -106,7 +110,13 @@ static int toml_utf8_len(const unsigned char *s, const unsigned char *end) {
     if ((n == 3 && cp < 0x800) || (n == 4 && (cp < 0x10000 || cp > 0x10ffff)) ||
         (cp >= 0xd800 && cp <= 0xdfff))
         return 0;
+    *out = cp;
     return n;
+}
+
+static int toml_utf8_len(const unsigned char *s, const unsigned char *end) {
+    unsigned long cp;
+    return toml_utf8_decode(s, end, &cp);
 }
 
 static int toml_put_utf8(char *out, unsigned long cp) {
@@ -161,6 +171,13 @@ static int toml_skip_all(TomlParser *P) {
     }
 }
 
+/* the next character is c: step over it (1), else 0 */
+static int toml_take(TomlParser *P, char c) {
+    if (P->p >= P->end || *P->p != c) return 0;
+    ++P->p;
+    return 1;
+}
+
 static int toml_bare_char(char c) {
     return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
            c == '_' || c == '-';
@@ -203,11 +220,7 @@ static int toml_key(TomlParser *P, char **parts, int max) {
         }
         parts[n++] = k;
         toml_ws(P);
-        if (P->p < P->end && *P->p == '.') {
-            ++P->p;
-            continue;
-        }
-        return n;
+        if (!toml_take(P, '.')) return n;
     }
 fail:
     while (n > 0) free(parts[--n]);
@@ -414,53 +427,49 @@ static TomlValue *toml_value(TomlParser *P, int depth);
 
 static int toml_table_set(TomlParser *P, TomlValue *t, char **parts, int n, TomlValue *v);
 
+/* `key = value` into table t (a value at nesting `depth`); 0 or -1 */
+static int toml_key_value(TomlParser *P, TomlValue *t, int depth) {
+    char *parts[8];
+    int n = toml_key(P, parts, 8);
+    TomlValue *v;
+    if (n < 0) return -1;
+    toml_ws(P);
+    if (!toml_take(P, '=')) {
+        while (n > 0) free(parts[--n]);
+        return toml_fail(P, "expected '=' after a key");
+    }
+    toml_ws(P);
+    v = toml_value(P, depth);
+    if (!v || toml_table_set(P, t, parts, n, v) != 0) {
+        while (n > 0) free(parts[--n]);
+        toml_free(v);
+        return -1;
+    }
+    return 0;
+}
+
 static TomlValue *toml_inline_table(TomlParser *P, int depth) {
     TomlValue *t = toml_new(TOML_TABLE);
     if (!t) return NULL;
     t->is_inline = 1;
     ++P->p; /* { */
     toml_ws(P);
-    if (P->p < P->end && *P->p == '}') {
-        ++P->p;
-        return t;
-    }
+    if (toml_take(P, '}')) return t;
     for (;;) {
-        char *parts[8];
-        int n = toml_key(P, parts, 8);
-        TomlValue *v;
-        if (n < 0) goto fail;
+        if (toml_key_value(P, t, depth + 1) != 0) break;
         toml_ws(P);
-        if (P->p >= P->end || *P->p != '=') {
-            while (n > 0) free(parts[--n]);
-            toml_fail(P, "expected '=' after a key");
-            goto fail;
-        }
-        ++P->p;
-        toml_ws(P);
-        v = toml_value(P, depth + 1);
-        if (!v || toml_table_set(P, t, parts, n, v) != 0) {
-            while (n > 0) free(parts[--n]);
-            toml_free(v);
-            goto fail;
-        }
-        toml_ws(P);
-        if (P->p < P->end && *P->p == ',') {
-            ++P->p;
+        if (toml_take(P, ',')) {
             toml_ws(P);
             if (P->p < P->end && *P->p == '}') {
                 toml_fail(P, "a trailing comma in an inline table");
-                goto fail;
+                break;
             }
             continue;
         }
-        if (P->p < P->end && *P->p == '}') {
-            ++P->p;
-            return t;
-        }
+        if (toml_take(P, '}')) return t;
         toml_fail(P, "expected ',' or '}' in an inline table");
-        goto fail;
+        break;
     }
-fail:
     toml_free(t);
     return NULL;
 }
@@ -472,30 +481,19 @@ static TomlValue *toml_array(TomlParser *P, int depth) {
     ++P->p; /* [ */
     for (;;) {
         TomlValue *v;
-        if (toml_skip_all(P) != 0) goto fail;
-        if (P->p < P->end && *P->p == ']') {
-            ++P->p;
-            return a;
-        }
+        if (toml_skip_all(P) != 0) break;
+        if (toml_take(P, ']')) return a;
         v = toml_value(P, depth + 1);
         if (!v || toml_push(P, a, NULL, v) != 0) {
             toml_free(v);
-            goto fail;
+            break;
         }
-        if (toml_skip_all(P) != 0) goto fail;
-        if (P->p < P->end && *P->p == ',') {
-            ++P->p;
-            continue;
-        }
-        if (toml_skip_all(P) != 0) goto fail;
-        if (P->p < P->end && *P->p == ']') {
-            ++P->p;
-            return a;
-        }
+        if (toml_skip_all(P) != 0) break;
+        if (toml_take(P, ',')) continue;
+        if (toml_take(P, ']')) return a;
         toml_fail(P, "expected ',' or ']' in an array");
-        goto fail;
+        break;
     }
-fail:
     toml_free(a);
     return NULL;
 }
@@ -550,25 +548,34 @@ static TomlValue *toml_value(TomlParser *P, int depth) {
     return NULL;
 }
 
+/* t's item *key, a new empty table if t has none (*created); *key is then t's or freed
+ * (NULL). NULL: out of memory (*key left to the caller) */
+static TomlValue *toml_sub(TomlParser *P, TomlValue *t, char **key, int *created) {
+    TomlValue *sub = toml_lookup(t, *key);
+    *created = !sub;
+    if (sub) {
+        free(*key);
+    } else {
+        sub = toml_new(TOML_TABLE);
+        if (!sub || toml_push(P, t, *key, sub) != 0) {
+            toml_free(sub);
+            return NULL;
+        }
+    }
+    *key = NULL;
+    return sub;
+}
+
 /* t[parts...] = v, creating implicit tables for dotted keys; duplicates are errors */
 static int toml_table_set(TomlParser *P, TomlValue *t, char **parts, int n, TomlValue *v) {
-    int k;
+    int k, created;
     for (k = 0; k < n - 1; ++k) {
-        TomlValue *sub = toml_lookup(t, parts[k]);
-        if (!sub) {
-            sub = toml_new(TOML_TABLE);
-            if (!sub || toml_push(P, t, parts[k], sub) != 0) {
-                toml_free(sub);
-                return -1;
-            }
+        TomlValue *sub = toml_sub(P, t, &parts[k], &created);
+        if (!sub) return -1;
+        if (created)
             sub->dotted = 1;
-        } else {
-            free(parts[k]);
-            parts[k] = NULL;
-            if (sub->kind != TOML_TABLE || sub->is_inline || sub->header)
-                return toml_fail(P, "a dotted key into a value that is already defined");
-        }
-        parts[k] = NULL;
+        else if (sub->kind != TOML_TABLE || sub->is_inline || sub->header)
+            return toml_fail(P, "a dotted key into a value that is already defined");
         t = sub;
     }
     if (toml_lookup(t, parts[n - 1])) return toml_fail(P, "the key '%s' defined twice",
@@ -589,11 +596,10 @@ static TomlValue *toml_parse(TomlParser *P) {
     for (;;) {
         if (toml_skip_all(P) != 0) goto fail;
         if (P->p >= P->end) return root;
-        if (*P->p == '[') {
+        if (toml_take(P, '[')) {
             char *parts[8];
-            int n, k;
+            int n, k, created;
             TomlValue *t = root;
-            ++P->p;
             if (P->p < P->end && *P->p == '[') {
                 toml_fail(P, "an array of tables (not supported by this reader)");
                 goto fail;
@@ -601,61 +607,30 @@ static TomlValue *toml_parse(TomlParser *P) {
             n = toml_key(P, parts, 8);
             if (n < 0) goto fail;
             toml_ws(P);
-            if (P->p >= P->end || *P->p != ']') {
+            if (!toml_take(P, ']')) {
                 while (n > 0) free(parts[--n]);
                 toml_fail(P, "expected ']' after a table name");
                 goto fail;
             }
-            ++P->p;
             for (k = 0; k < n; ++k) {
-                TomlValue *sub = toml_lookup(t, parts[k]);
-                if (!sub) {
-                    sub = toml_new(TOML_TABLE);
-                    if (!sub || toml_push(P, t, parts[k], sub) != 0) {
-                        toml_free(sub);
-                        while (n > k) free(parts[--n]);
-                        goto fail;
-                    }
-                    parts[k] = NULL;
-                    if (k == n - 1) sub->header = 1;
-                } else {
-                    free(parts[k]);
-                    parts[k] = NULL;
-                    if (sub->kind != TOML_TABLE || sub->is_inline ||
-                        (k == n - 1 && (sub->header || sub->dotted))) {
-                        while (n > k + 1) free(parts[--n]);
-                        toml_fail(P, "a table defined twice");
-                        goto fail;
-                    }
-                    if (k == n - 1) sub->header = 1;
+                TomlValue *sub = toml_sub(P, t, &parts[k], &created);
+                if (sub && !created && (sub->kind != TOML_TABLE || sub->is_inline ||
+                                        (k == n - 1 && (sub->header || sub->dotted)))) {
+                    toml_fail(P, "a table defined twice");
+                    sub = NULL;
                 }
+                if (!sub) {
+                    while (n > 0) free(parts[--n]); /* the ones not yet taken */
+                    goto fail;
+                }
+                if (k == n - 1) sub->header = 1;
                 t = sub;
             }
             current = t;
-            if (toml_eol(P) != 0) goto fail;
-            continue;
+        } else if (toml_key_value(P, current, 0) != 0) {
+            goto fail;
         }
-        {
-            char *parts[8];
-            int n = toml_key(P, parts, 8);
-            TomlValue *v;
-            if (n < 0) goto fail;
-            toml_ws(P);
-            if (P->p >= P->end || *P->p != '=') {
-                while (n > 0) free(parts[--n]);
-                toml_fail(P, "expected '=' after a key");
-                goto fail;
-            }
-            ++P->p;
-            toml_ws(P);
-            v = toml_value(P, 0);
-            if (!v || toml_table_set(P, current, parts, n, v) != 0) {
-                while (n > 0) free(parts[--n]);
-                toml_free(v);
-                goto fail;
-            }
-            if (toml_eol(P) != 0) goto fail;
-        }
+        if (toml_eol(P) != 0) goto fail;
     }
 fail:
     toml_free(root);
@@ -695,15 +670,11 @@ static void toml_repr(const TomlValue *v, char *out, size_t cap) {
 
 /* Python's str.strip() == "" for a UTF-8 string (ASCII and Unicode whitespace) */
 static int toml_blank(const char *s) {
-    const unsigned char *p = (const unsigned char *)s;
-    while (*p) {
+    const unsigned char *p = (const unsigned char *)s, *end = p + strlen(s);
+    while (p < end) {
         unsigned long cp;
-        int n = toml_utf8_len(p, p + strlen((const char *)p));
-        if (n <= 0) return 0;
-        cp = n == 1 ? p[0] : n == 2 ? ((p[0] & 0x1fu) << 6) | (p[1] & 0x3fu)
-             : n == 3 ? ((p[0] & 0x0fu) << 12) | ((p[1] & 0x3fu) << 6) | (p[2] & 0x3fu)
-                      : ((p[0] & 0x07u) << 18) | ((p[1] & 0x3fu) << 12) |
-                            ((p[2] & 0x3fu) << 6) | (p[3] & 0x3fu);
+        int n = toml_utf8_decode(p, end, &cp);
+        if (n == 0) return 0;
         if (!((cp >= 0x09 && cp <= 0x0d) || (cp >= 0x1c && cp <= 0x20) || cp == 0x85 ||
               cp == 0xa0 || cp == 0x1680 || (cp >= 0x2000 && cp <= 0x200a) || cp == 0x2028 ||
               cp == 0x2029 || cp == 0x202f || cp == 0x205f || cp == 0x3000))
