@@ -9,6 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RECTANGLE = ROOT / "scenarios" / "rectangle.toml"
 STANDIN_SRC = ROOT / "tests" / "master_toys" / "standin_igc.py"
+STANDIN_BASE = STANDIN_SRC.with_name("unitslave.py")  # what the stand-in imports
 
 
 def real_controller_available(fmu_dir: Path) -> str | None:
@@ -42,7 +43,7 @@ def scenario_for_bench(fmu_dir: Path, work: Path) -> tuple[Path, str]:
     else:
         from pythonfmu.builder import FmuBuilder
 
-        fmu = Path(FmuBuilder.build_FMU(STANDIN_SRC, dest=work))
+        fmu = Path(FmuBuilder.build_FMU(STANDIN_SRC, dest=work, project_files=[STANDIN_BASE]))
         text += (f'\n[controller]\nfmu = "{fmu}"\n'
                  "\n[system]\nvalidate = false  # plain pythonfmu stand-in: no InitialUnknowns\n")
         label = f"trim-hold stand-in ({reason})"

@@ -136,6 +136,20 @@ def one_line(err: list[str], *fragments: str) -> str:
     return line
 
 
+def assert_component_rejects(box: Sandbox, capsys, text: str, role: str,
+                             *fragments: str) -> None:
+    """`mav-igc run` (in process, through the FMUs) of scenario `text`: exit 2, one stderr
+    line "<scenario>: component '<role>' rejected its parameters" with `fragments`, and
+    nothing left on disk."""
+    path = box.file("s.toml", text)
+    box.snapshot()
+    out = box.root / "out"
+    code, err, _ = in_process(["run", path, "--quiet", "--out", out], capsys)
+    assert code == 2
+    one_line(err, f"{path}: component '{role}' rejected its parameters", *fragments)
+    box.assert_clean(out)
+
+
 def start(argv: list[str], box: Sandbox) -> subprocess.Popen:
     """`python -m mission.cli argv` in the background, SIGINT not ignored (a shell's
     background job, `make test &`, would hand it down ignored)."""

@@ -36,13 +36,33 @@ def built_fmus(tmp_path_factory):
     return build
 
 
+@pytest.fixture(scope="session")
+def fmus(built_fmus):
+    """The built pythonfmu FMUs of a mission's required roles, by role
+    (`native_support.mission_fmus`)."""
+    from native_support import mission_fmus
+
+    return mission_fmus(built_fmus)
+
+
+@pytest.fixture
+def box(tmp_path, monkeypatch):
+    """A bad-input sandbox (tests/badinput.py) in this test's tmp_path, the process's
+    working folder and TMPDIR in it."""
+    from badinput import Sandbox
+
+    return Sandbox(tmp_path, monkeypatch)
+
+
 MASTER_TOYS = Path(__file__).parent / "master_toys"
+#: what every toy script imports (shipped beside it in the FMU's resources/)
+TOY_BASE = MASTER_TOYS / "unitslave.py"
 
 
 @pytest.fixture(scope="session")
 def toy_fmu(tmp_path_factory):
-    """Build a plain pythonfmu script of tests/master_toys once per session:
-    `toy_fmu("toycounter") -> Path` of its .fmu (named after the script's class)."""
+    """Build a pythonfmu script of tests/master_toys (with its base, TOY_BASE) once per
+    session: `toy_fmu("toycounter") -> Path` of its .fmu (named after the script's class)."""
     pytest.importorskip("pythonfmu")
     from pythonfmu.builder import FmuBuilder
 
@@ -53,7 +73,8 @@ def toy_fmu(tmp_path_factory):
         if stem not in cache:
             dest = root / stem
             dest.mkdir()
-            cache[stem] = Path(FmuBuilder.build_FMU(MASTER_TOYS / f"{stem}.py", dest=dest))
+            cache[stem] = Path(FmuBuilder.build_FMU(MASTER_TOYS / f"{stem}.py", dest=dest,
+                                                    project_files=[TOY_BASE]))
         return cache[stem]
 
     return build

@@ -42,6 +42,25 @@ def native_fmu(name: str) -> Path:
     return _BUILT[name]
 
 
+def mission_fmus(build) -> dict[str, Path]:
+    """The FMUs of a mission's required roles by role, each `build(name)` (`native_fmu`, or
+    the `built_fmus` fixture for the pythonfmu ones): {"plant": MavPlant, "controller":
+    IgcController, "supervisor": WaypointSupervisor} (the roles and their FMU names:
+    mission.roles.ROLES)."""
+    from mission.roles import OPTIONAL_ROLES, ROLES
+
+    return {role: build(spec.fmu_name) for role, spec in ROLES.items()
+            if role not in OPTIONAL_ROLES}
+
+
+def native_fixture(name: str):
+    """A module-scoped fixture of the native FMU `name` (`native_fmu`), named by the
+    module attribute it is bound to: `plant = native_fixture("MavPlant")`."""
+    def fmu() -> Path:
+        return native_fmu(name)
+    return pytest.fixture(scope="module")(fmu)
+
+
 def staged_sources(name: str) -> Path:
     """The sources/ folder of the native FMU `name` (unzipped from the build)."""
     import zipfile
@@ -117,8 +136,7 @@ def pythonfmu_run(scenario: str, built_fmus):
     """Our master on scenarios/<scenario>.toml with the three pythonfmu FMUs (the
     reference run), once per test process."""
     if scenario not in _PY_RUNS:
-        py = {"plant": built_fmus("MavPlant"), "controller": built_fmus("IgcController"),
-              "supervisor": built_fmus("WaypointSupervisor")}
+        py = mission_fmus(built_fmus)
         _PY_RUNS[scenario] = (py, run_mission(REPO / "scenarios" / f"{scenario}.toml", py))
     return _PY_RUNS[scenario]
 

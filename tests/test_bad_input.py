@@ -24,7 +24,6 @@ from badinput import (
     LONG_NAME,
     MAV,
     ROOT,
-    Sandbox,
     in_process,
     long_scenario_text,
     one_line,
@@ -36,11 +35,6 @@ from badinput import (
 )
 
 NOT_UTF8 = b'name = "caf\xe9"\nduration = 90.0\n'  # Latin-1, not UTF-8: byte 0xe9 at 11
-
-
-@pytest.fixture
-def box(tmp_path, monkeypatch):
-    return Sandbox(tmp_path, monkeypatch)
 
 
 # ---- files: scenario, plant data, campaign (gain and supervisor data: test_bad_input_loaders)

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from badinput import (
-    Sandbox,
+    assert_component_rejects,
     in_process,
     long_scenario_text,
     one_line,
@@ -31,19 +31,6 @@ from badinput import (
 )
 
 pytestmark = pytest.mark.integration
-
-ROLES = {"plant": "MavPlant", "controller": "IgcController", "supervisor": "WaypointSupervisor"}
-
-
-@pytest.fixture(scope="module")
-def fmus(built_fmus):
-    return {role: built_fmus(name) for role, name in ROLES.items()}
-
-
-@pytest.fixture
-def box(tmp_path, monkeypatch):
-    return Sandbox(tmp_path, monkeypatch)
-
 
 def _slave(fmu: Path) -> str:
     with zipfile.ZipFile(fmu) as zf:
@@ -142,14 +129,8 @@ def test_bad_data_file_read_inside_the_fmu(fmus, box, capsys):
     data = box.file("p.toml", b"[aero]\nCL0 = { value = 0.1, unit = \"1\", source = \"\xff\" }\n")
     text = with_fmus(scenario_text(), fmus).replace(
         "[plant.parameters]\n", f"[plant.parameters]\nparam_file = '{data}'\n", 1)
-    path = box.file("s.toml", text)
-    box.snapshot()
-    out = box.root / "out"
-    code, err, _ = in_process(["run", path, "--quiet", "--out", out], capsys)
-    assert code == 2
-    one_line(err, f"{path}: component 'plant' rejected its parameters",
-             f"{data}: plant data file is not UTF-8 text (byte 0xff")
-    box.assert_clean(out)
+    assert_component_rejects(box, capsys, text, "plant",
+                             f"{data}: plant data file is not UTF-8 text (byte 0xff")
 
 
 # ---- signals through the FMU master --------------------------------------------------------

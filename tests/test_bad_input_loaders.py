@@ -12,18 +12,12 @@ import pytest
 
 from badinput import (
     ROOT,
-    Sandbox,
+    assert_component_rejects,
     in_process,
     one_line,
     scenario_text,
     with_fmus,
 )
-
-
-@pytest.fixture
-def box(tmp_path, monkeypatch):
-    return Sandbox(tmp_path, monkeypatch)
-
 
 GAIN = json.loads((ROOT / "src" / "controller" / "data" / "igc_gain.json").read_text())
 GAIN_FILES = {
@@ -111,19 +105,10 @@ def test_design_seed_scipy_cannot_take_is_refused_at_once(argv, fragments, box, 
 
 
 @pytest.mark.integration
-def test_bad_gain_file_read_inside_the_fmu(built_fmus, box, capsys):
+def test_bad_gain_file_read_inside_the_fmu(fmus, box, capsys):
     """The controller FMU reads the gain file the scenario names: one line naming the
     component and the file (fmi2Error with the text in the FMU log), exit 2."""
-    fmus = {role: built_fmus(name) for role, name in (
-        ("plant", "MavPlant"), ("controller", "IgcController"),
-        ("supervisor", "WaypointSupervisor"))}
     gain = box.file("g.json", b'{"format": "mav-igc-gain/1", "note": "\xff"}')
     text = with_fmus(scenario_text(), fmus).replace('# gain_file = ""', f"gain_file = '{gain}'")
-    path = box.file("s.toml", text)
-    box.snapshot()
-    out = box.root / "out"
-    code, err, _ = in_process(["run", path, "--quiet", "--out", out], capsys)
-    assert code == 2
-    one_line(err, f"{path}: component 'controller' rejected its parameters",
-             f"{gain}: gain file is not UTF-8 text")
-    box.assert_clean(out)
+    assert_component_rejects(box, capsys, text, "controller",
+                             f"{gain}: gain file is not UTF-8 text")

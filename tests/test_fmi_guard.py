@@ -17,87 +17,55 @@ import sys
 from pathlib import Path
 
 import pytest
-from fmpy.fmi1 import FMICallException
 
 from fmikit_toys.host import hosted
 from fmikit_toys.specs import GUARDTOY
+from guard_support import (
+    BAD_STEP_SIZES,
+    DISCARD,
+    FATAL,
+    NONFINITE_PARAMETERS,
+    NOT_STEP_MODE,
+    OK,
+    OUT_OF_ORDER,
+    UNKNOWN_REFERENCES,
+    Case,
+    H,
+    assert_fixed_parameter_settable_in_initialization,
+    assert_fly_alike,
+    into,
+    nan_input_set_in_initialization,
+    out_of_order,
+    out_of_order_rule,
+    ready,
+    real_outputs,
+    refusal,
+    status,
+    unknown_reference_words,
+)
 
 pytestmark = pytest.mark.integration
 
-OK, DISCARD, FATAL = 0, 2, 4
-ERROR = 3  # the status of the log message of every refusal
-H = 0.02   # s, the three FMUs' step
-
-
-def status(call, *args, **kwargs) -> int:
-    """The fmi2Status the FMU returned (fmpy raises for Discard and worse)."""
-    try:
-        call(*args, **kwargs)
-    except FMICallException as exc:
-        return exc.status
-    return OK
-
-
-def ready(fmu, t0=0.0):
-    fmu.setupExperiment(startTime=t0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    return fmu
-
-
-class Case:
-    """One host and one instance; `run` returns (status, the instance's new messages)."""
-
-    def __init__(self, host, name="i"):
-        self.host, self.name = host, name
-        self.fmu = host.new(name)
-
-    def run(self, call, *args, **kwargs):
-        before = len(self.host.messages)
-        st = status(call, *args, **kwargs)
-        new = [m for m in self.host.messages[before:] if m[0] == self.name]
-        if st == FATAL:  # FMI 2.0: no further call on this instance (close() skips it)
-            self.host.instances.remove(self.fmu)
-        return st, new
-
-    def vr(self, name):
-        return self.host.vr[name]
-
-
-def refusal(messages, *words):
-    """The one refusal line (status fmi2Error, logStatusError) containing every word."""
-    lines = [m[3] for m in messages if m[1] == ERROR and m[2] == "logStatusError"]
-    hits = [t for t in lines if all(w in t for w in words)]
-    assert hits, f"no error line with {words} in {messages}"
-    return hits[0]
-
 
 # ------------------------------------------------------------------ fmi2DoStep
-@pytest.mark.parametrize("state, word", [("instantiated", "state Instantiated"),
-                                         ("init", "state Initialization Mode"),
-                                         ("terminated", "state Terminated")])
+@pytest.mark.parametrize("state, word", NOT_STEP_MODE)
 def test_dostep_outside_step_mode_is_discarded(built_fmus, state, word):
     with hosted(built_fmus("MavPlant")) as host:
         c = Case(host)
-        if state != "instantiated":
-            c.fmu.setupExperiment(startTime=0.0)
-            c.fmu.enterInitializationMode()
-        if state == "terminated":
-            c.fmu.exitInitializationMode()
-            c.fmu.terminate()
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+        into(c.fmu, state)
+        st, msgs = c.step(0.0)
         assert st == DISCARD
         line = refusal(msgs, "fmi2DoStep", word, "section 4.2.4")
         assert "MavPlant 'i'" in line and "AttributeError" not in line
 
 
-@pytest.mark.parametrize("dt", [-H, 0.0, math.nan, math.inf])
+@pytest.mark.parametrize("dt", BAD_STEP_SIZES)
 def test_dostep_step_size_not_positive_and_finite_is_discarded(built_fmus, dt):
     with hosted(built_fmus("MavPlant")) as host:
         c = Case(host)
         ready(c.fmu)
         north = host.real(c.fmu, "north")
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=dt)
+        st, msgs = c.step(0.0, dt)
         assert st == DISCARD
         refusal(msgs, "communicationStepSize must be finite and > 0", "section 4.2.2")
         assert host.real(c.fmu, "north") == north  # nothing integrated (backwards or not)
@@ -107,7 +75,7 @@ def test_dostep_at_a_wrong_communication_point_is_discarded(built_fmus):
     with hosted(built_fmus("MavPlant")) as host:
         c = Case(host)
         ready(c.fmu)
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=1.0, communicationStepSize=H)
+        st, msgs = c.step(1.0)
         assert st == DISCARD
         refusal(msgs, "currentCommunicationPoint must be 0.0 s")
 
@@ -119,14 +87,8 @@ def test_refused_step_leaves_the_state_unchanged_and_a_legal_retry_works(built_f
         a, b = Case(host, "a"), Case(host, "b")
         ready(a.fmu)
         ready(b.fmu)
-        assert a.run(a.fmu.doStep, currentCommunicationPoint=0.0,
-                     communicationStepSize=-H)[0] == DISCARD
-        for k in range(3):
-            for c in (a, b):
-                assert c.run(c.fmu.doStep, currentCommunicationPoint=k * H,
-                             communicationStepSize=H)[0] == OK
-        outs = [host.real(c.fmu, n) for c in (a, b) for n in ("north", "h", "theta")]
-        assert outs[:3] == outs[3:] and outs[0] > 0.0
+        assert a.step(0.0, -H)[0] == DISCARD
+        assert_fly_alike(host, a, b, range(3))
 
 
 @pytest.mark.parametrize("fmu_name, var, value", [
@@ -140,13 +102,11 @@ def test_nonfinite_real_input_is_discarded_naming_it(built_fmus, fmu_name, var, 
     with hosted(built_fmus(fmu_name)) as host:
         c = Case(host)
         ready(c.fmu)
-        assert c.run(c.fmu.doStep, currentCommunicationPoint=0.0,
-                     communicationStepSize=H)[0] == OK
+        assert c.step(0.0)[0] == OK
         c.fmu.setReal([c.vr(var)], [value])
-        outputs = [v.valueReference for v in host.md.modelVariables
-                   if v.causality == "output" and v.type == "Real"]
+        outputs = real_outputs(host)
         before = c.fmu.getReal(outputs)
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=H, communicationStepSize=H)
+        st, msgs = c.step(H)
         assert st == DISCARD
         refusal(msgs, f"input '{var}' = {value!r}", "not finite")
         assert c.fmu.getReal(outputs) == before  # no NaN reached an output
@@ -156,8 +116,7 @@ def test_fixed_step_fmu_refuses_a_step_that_is_not_a_whole_period(built_fmus):
     with hosted(built_fmus("IgcController")) as host:
         c = Case(host)
         ready(c.fmu)
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0,
-                         communicationStepSize=0.03)
+        st, msgs = c.step(0.0, 0.03)
         assert st == DISCARD
         refusal(msgs, "whole number of the component's 0.02 s period",
                 "canHandleVariableCommunicationStepSize = false")
@@ -170,10 +129,8 @@ def test_fixed_step_fmu_refuses_a_changing_step_but_takes_a_constant_multiple(bu
         c = Case(host)
         ready(c.fmu)
         for k in range(3):
-            assert c.run(c.fmu.doStep, currentCommunicationPoint=k * 0.04,
-                         communicationStepSize=0.04)[0] == OK
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.12,
-                         communicationStepSize=0.02)
+            assert c.step(k * 0.04, 0.04)[0] == OK
+        st, msgs = c.step(0.12, 0.02)
         assert st == DISCARD
         refusal(msgs, "must stay 0.04 s")
 
@@ -184,10 +141,8 @@ def test_fixed_step_rule_uses_the_declared_period(built_fmus):
         a, b = Case(host, "a"), Case(host, "b")
         ready(a.fmu)
         ready(b.fmu)
-        assert a.run(a.fmu.doStep, currentCommunicationPoint=0.0,
-                     communicationStepSize=0.2)[0] == OK
-        st, msgs = b.run(b.fmu.doStep, currentCommunicationPoint=0.0,
-                         communicationStepSize=0.15)
+        assert a.step(0.0, 0.2)[0] == OK
+        st, msgs = b.step(0.0, 0.15)
         assert st == DISCARD
         refusal(msgs, "0.1 s period")
 
@@ -207,7 +162,7 @@ def test_setting_what_the_fmu_computes_is_fatal_and_not_applied(built_fmus, fmu_
     with hosted(built_fmus(fmu_name)) as host:
         c = Case(host)
         ready(c.fmu)
-        st, msgs = c.run(getattr(c.fmu, setter), [c.vr(var)], [value])
+        st, msgs = c.set(setter, var, value)
         assert st == FATAL  # pythonfmu 0.7.0 has no fmi2Error for a Python callback
         line = refusal(msgs, f"fmi2{setter[0].upper()}{setter[1:]}", *words)
         assert "the value was not applied" in line
@@ -225,7 +180,7 @@ def test_fixed_parameter_after_initialization_is_fatal(built_fmus, fmu_name, var
     with hosted(built_fmus(fmu_name)) as host:
         c = Case(host)
         ready(c.fmu)
-        st, msgs = c.run(getattr(c.fmu, setter), [c.vr(var)], [value])
+        st, msgs = c.set(setter, var, value)
         assert st == FATAL
         refusal(msgs, f"'{var}'", "a fixed parameter",
                 "only inputs and tunable parameters may be set")
@@ -235,19 +190,14 @@ def test_the_controller_sample_period_is_a_constant(built_fmus):
     # the law's period cannot be changed at all (every gain file is designed for it)
     with hosted(built_fmus("IgcController")) as host:
         c = Case(host)
-        st, msgs = c.run(c.fmu.setReal, [c.vr("sample_period")], [0.04])
+        st, msgs = c.set("setReal", "sample_period", 0.04)
         assert st == FATAL
         refusal(msgs, "'sample_period'", "a constant", "can never be set")
 
 
 def test_fixed_parameter_in_initialization_mode_is_accepted(built_fmus):
     with hosted(built_fmus("MavPlant")) as host:
-        c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
-        assert c.run(c.fmu.setReal, [c.vr("init_h")], [35.0]) == (OK, [])
-        c.fmu.exitInitializationMode()
-        assert host.real(c.fmu, "h") == 35.0
+        assert_fixed_parameter_settable_in_initialization(host)
 
 
 def test_tunable_parameter_and_inputs_may_be_set_between_steps(built_fmus):
@@ -263,10 +213,10 @@ def test_tunable_parameter_and_inputs_may_be_set_between_steps(built_fmus):
 def test_setting_a_constant_or_a_calculated_parameter_is_fatal(built_fmus):
     with hosted(built_fmus(GUARDTOY)) as host:
         a, b = Case(host, "a"), Case(host, "b")
-        st, msgs = a.run(a.fmu.setReal, [a.vr("c")], [1.0])  # even when instantiated
+        st, msgs = a.set("setReal", "c", 1.0)  # even when instantiated
         assert st == FATAL
         refusal(msgs, "'c'", "a constant local", "can never be set")
-        st, msgs = b.run(b.fmu.setReal, [b.vr("twice")], [1.0])
+        st, msgs = b.set("setReal", "twice", 1.0)
         assert st == FATAL
         refusal(msgs, "'twice'", "calculatedParameter")
 
@@ -274,26 +224,21 @@ def test_setting_a_constant_or_a_calculated_parameter_is_fatal(built_fmus):
 def test_setting_an_input_after_terminate_is_fatal(built_fmus):
     with hosted(built_fmus("MavPlant")) as host:
         c = Case(host)
-        ready(c.fmu)
-        c.fmu.terminate()
-        st, msgs = c.run(c.fmu.setReal, [c.vr("elevator_cmd")], [0.0])
+        into(c.fmu, "terminated")
+        st, msgs = c.set("setReal", "elevator_cmd", 0.0)
         assert st == FATAL
         refusal(msgs, "'elevator_cmd'", "in state Terminated no fmi2Set* is allowed")
 
 
 # ------------------------------------------------------------------ value references
-@pytest.mark.parametrize("call, args", [("getReal", ([9999],)), ("setReal", ([9999], [1.0])),
-                                        ("getInteger", ([123456],)),
-                                        ("getString", ([777],))])
+@pytest.mark.parametrize("call, args", UNKNOWN_REFERENCES)
 def test_unknown_value_reference_is_named(built_fmus, call, args):
     with hosted(built_fmus("MavPlant")) as host:
         c = Case(host)
         ready(c.fmu)
         st, msgs = c.run(getattr(c.fmu, call), *args)
         assert st == FATAL
-        n = len(host.md.modelVariables)
-        refusal(msgs, f"fmi2{call[0].upper()}{call[1:]}",
-                f"unknown value reference {args[0][0]}", f"value references 0..{n - 1}")
+        refusal(msgs, *unknown_reference_words(host, call, args))
 
 
 def test_value_reference_of_another_type_is_named(built_fmus):
@@ -306,35 +251,19 @@ def test_value_reference_of_another_type_is_named(built_fmus):
 
 
 # ------------------------------------------------------------------ call sequence
-@pytest.mark.parametrize("sequence, failing, words", [
-    ([], "exitInitializationMode", ["fmi2ExitInitializationMode", "state Instantiated"]),
-    (["setupExperiment", "enterInitializationMode"], "enterInitializationMode",
-     ["fmi2EnterInitializationMode", "state Initialization Mode"]),
-    (["setupExperiment", "enterInitializationMode", "exitInitializationMode"],
-     "setupExperiment", ["fmi2SetupExperiment", "state stepComplete"]),
-    (["setupExperiment"], "setupExperiment", ["fmi2SetupExperiment", "called twice"]),
-    ([], "terminate", ["fmi2Terminate", "state Instantiated"]),
-    (["setupExperiment", "enterInitializationMode"], "terminate",
-     ["fmi2Terminate", "state Initialization Mode"]),
-])
+@pytest.mark.parametrize("sequence, failing, words", OUT_OF_ORDER)
 def test_out_of_order_calls_are_fatal(built_fmus, sequence, failing, words):
     with hosted(built_fmus("WaypointSupervisor")) as host:
-        c = Case(host)
-        for name in sequence:
-            call = getattr(c.fmu, name)
-            call(startTime=0.0) if name == "setupExperiment" else call()
-        call = getattr(c.fmu, failing)
-        st, msgs = c.run(call, startTime=0.0) if failing == "setupExperiment" else c.run(call)
+        st, msgs = out_of_order(Case(host), sequence, failing)
         assert st == FATAL
-        refusal(msgs, *words, "section 4.2.4" if "twice" not in words[1] else "once")
+        refusal(msgs, *words, out_of_order_rule(words))
 
 
-@pytest.mark.parametrize("var, value", [("init_h", math.nan), ("gps_period", math.inf)])
+@pytest.mark.parametrize("var, value", NONFINITE_PARAMETERS)
 def test_nonfinite_parameter_fails_initialization_naming_it(built_fmus, var, value):
     with hosted(built_fmus("MavPlant")) as host:
         c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
+        into(c.fmu, "init")
         c.fmu.setReal([c.vr(var)], [value])
         st, msgs = c.run(c.fmu.exitInitializationMode)
         assert st == FATAL
@@ -345,12 +274,7 @@ def test_nonfinite_parameter_fails_initialization_naming_it(built_fmus, var, val
 def test_nonfinite_input_set_in_initialization_is_refused_at_the_first_step(built_fmus):
     """Inputs are checked where the answer can be fmi2Discard, not at exit (fmi2Fatal)."""
     with hosted(built_fmus("MavPlant")) as host:
-        c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
-        c.fmu.setReal([c.vr("thrust_cmd")], [math.nan])
-        assert c.run(c.fmu.exitInitializationMode) == (OK, [])
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+        st, msgs = nan_input_set_in_initialization(host)
         assert st == DISCARD
         refusal(msgs, "input 'thrust_cmd' = nan")
 
@@ -369,29 +293,23 @@ def test_wrong_guid_is_accepted_because_pythonfmu_never_passes_it_to_python(buil
 _AFTER_FATAL = r'''
 import json, os, sys
 sys.path.insert(0, sys.argv[2])
-from fmpy.fmi1 import FMICallException
 from fmikit_toys.host import Host
+from guard_support import ready, status as st
 host = Host(sys.argv[1])
 vr = host.vr
 out = {}
-def st(call, *a, **k):
-    try:
-        call(*a, **k)
-        return 0
-    except FMICallException as exc:
-        return exc.status
 a = host.new("a")
-a.setupExperiment(startTime=0.0); a.enterInitializationMode(); a.exitInitializationMode()
+ready(a)
 out["fatal"] = st(a.setReal, [vr["north"]], [1.0])
 # what FMI forbids after fmi2Fatal, which pythonfmu 0.7.0 crashed on (exit 139)
 out["get_after"] = st(a.getReal, [vr["north"]])
 out["step_after"] = st(a.doStep, currentCommunicationPoint=0.0, communicationStepSize=0.02)
 a.freeInstance()
 b = host.new("b")
-b.setupExperiment(startTime=0.0); b.enterInitializationMode(); b.exitInitializationMode()
+ready(b)
 out["fatal_b"] = st(b.getReal, [99999])
 out["reset"] = st(b.reset)
-b.setupExperiment(startTime=0.0); b.enterInitializationMode(); b.exitInitializationMode()
+ready(b)
 out["step_after_reset"] = st(b.doStep, currentCommunicationPoint=0.0, communicationStepSize=0.02)
 out["north_after_reset"] = b.getReal([vr["north"]])[0]
 b.terminate(); b.freeInstance()

@@ -36,12 +36,6 @@ def _scenario_with(tmp_path: Path, name: str, fmus: dict[str, Path]) -> Path:
     return path
 
 
-@pytest.fixture(scope="module")
-def fmus(built_fmus):
-    return {"plant": built_fmus("MavPlant"), "controller": built_fmus("IgcController"),
-            "supervisor": built_fmus("WaypointSupervisor")}
-
-
 @pytest.mark.parametrize("name", ["straight", "rectangle"])
 def test_paper_mission_through_the_fmus(name, fmus, tmp_path):
     out = tmp_path / "out"

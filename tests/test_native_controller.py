@@ -22,6 +22,8 @@ from native_support import (
     REPO,
     SUITE_MISSIONS,
     max_difference,
+    mission_fmus,
+    native_fixture,
     native_fmu,
     pythonfmu_run,
     run_mission,
@@ -29,10 +31,7 @@ from native_support import (
 
 pytestmark = pytest.mark.integration
 
-
-@pytest.fixture(scope="module")
-def ctl() -> Path:
-    return native_fmu("IgcController")
+ctl = native_fixture("IgcController")
 
 
 def _python_trajectory(steps: int, drive: dict, dt: float = tc.STEP, start=None,
@@ -187,8 +186,7 @@ def test_missions_all_native(built_fmus, scenario):
     from mission.run import run_direct
 
     path = REPO / "scenarios" / f"{scenario}.toml"
-    nat = {"plant": native_fmu("MavPlant"), "controller": native_fmu("IgcController"),
-           "supervisor": native_fmu("WaypointSupervisor")}
+    nat = mission_fmus(native_fmu)
     _py, ref = pythonfmu_run(scenario, built_fmus)
     got = run_mission(path, nat)
     direct = run_direct(path).result

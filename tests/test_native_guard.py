@@ -13,104 +13,79 @@ from __future__ import annotations
 
 import ctypes
 import math
+from functools import partial
 
 import pytest
-from fmpy.fmi1 import FMICallException
 
+import guard_support
 from fmikit_toys.host import hosted
-from native_support import native_fmu
+from guard_support import (
+    BAD_STEP_SIZES,
+    ERROR,
+    NONFINITE_PARAMETERS,
+    NOT_STEP_MODE,
+    OK,
+    OUT_OF_ORDER,
+    UNKNOWN_REFERENCES,
+    WARNING,
+    Case,
+    H,
+    assert_fixed_parameter_settable_in_initialization,
+    assert_fly_alike,
+    into,
+    nan_input_set_in_initialization,
+    out_of_order,
+    out_of_order_rule,
+    ready,
+    real_outputs,
+    status,
+    unknown_reference_words,
+)
+from native_support import native_fixture
 
 pytestmark = pytest.mark.integration
 
-OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
-H = 0.02
-
-
-@pytest.fixture(scope="module")
-def plant():
-    return native_fmu("MavPlant")
-
-
-def status(call, *args, **kwargs) -> int:
-    try:
-        call(*args, **kwargs)
-    except FMICallException as exc:
-        return exc.status
-    return OK
-
-
-def ready(fmu, t0=0.0):
-    fmu.setupExperiment(startTime=t0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    return fmu
-
-
-class Case:
-    def __init__(self, host, name="i"):
-        self.host, self.name = host, name
-        self.fmu = host.new(name)
-
-    def run(self, call, *args, **kwargs):
-        before = len(self.host.messages)
-        st = status(call, *args, **kwargs)
-        return st, [m for m in self.host.messages[before:] if m[0] == self.name]
-
-    def vr(self, name):
-        return self.host.vr[name]
-
-
-def refusal(messages, *words):
-    lines = [m[3] for m in messages if m[1] == ERROR and m[2] == "logStatusError"]
-    hits = [t for t in lines if all(w in t for w in words)]
-    assert hits, f"no error line with {words} in {messages}"
-    assert len(lines) == 1, lines  # one line per refusal
-    return hits[0]
+plant = native_fixture("MavPlant")
+#: the native shell logs one line per refusal
+refusal = partial(guard_support.refusal, only=True)
 
 
 def in_error_state(c: Case) -> None:
     """State Error: fmi2Get* answers, fmi2DoStep and fmi2Set* are refused naming the
     first error; fmi2Reset brings the instance back and it flies."""
     assert c.run(c.fmu.getReal, [c.vr("north")])[0] == OK
-    st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+    st, msgs = c.step(0.0)
     assert st == ERROR
     refusal(msgs, "the instance is in state Error since")
-    st, msgs = c.run(c.fmu.setReal, [c.vr("elevator_cmd")], [0.0])
+    st, msgs = c.set("setReal", "elevator_cmd", 0.0)
     assert st == ERROR
     refusal(msgs, "in state Error since", "fmi2SetFMUstate, fmi2Reset")
     assert c.run(c.fmu.reset)[0] == OK
     ready(c.fmu)
-    assert c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)[0] == OK
+    assert c.step(0.0)[0] == OK
     assert c.host.real(c.fmu, "north") > 0.0
 
 
 # ------------------------------------------------------------------ fmi2DoStep
-@pytest.mark.parametrize("state, word", [("instantiated", "state Instantiated"),
-                                         ("init", "state Initialization Mode"),
-                                         ("terminated", "state Terminated")])
+@pytest.mark.parametrize("state, word", NOT_STEP_MODE)
 def test_dostep_outside_step_mode_is_an_error(plant, state, word):
     with hosted(plant) as host:
         c = Case(host)
-        if state != "instantiated":
-            c.fmu.setupExperiment(startTime=0.0)
-            c.fmu.enterInitializationMode()
-        if state == "terminated":
-            c.fmu.exitInitializationMode()
-            c.fmu.terminate()
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+        into(c.fmu, state)
+        st, msgs = c.step(0.0)
         assert st == ERROR
         line = refusal(msgs, "fmi2DoStep", word, "section 4.2.4", "nothing was computed")
         assert line.startswith("MavPlant 'i' fmi2DoStep(t=0.0 s, dt=0.02 s) refused: ")
         in_error_state(c)
 
 
-@pytest.mark.parametrize("dt", [-H, 0.0, math.nan, math.inf])
+@pytest.mark.parametrize("dt", BAD_STEP_SIZES)
 def test_step_size_not_positive_and_finite_is_an_error(plant, dt):
     with hosted(plant) as host:
         c = Case(host)
         ready(c.fmu)
         north = host.real(c.fmu, "north")
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=dt)
+        st, msgs = c.step(0.0, dt)
         assert st == ERROR
         refusal(msgs, "communicationStepSize must be finite and > 0", "section 4.2.2")
         assert host.real(c.fmu, "north") == north
@@ -120,9 +95,8 @@ def test_wrong_communication_point_is_an_error(plant):
     with hosted(plant) as host:
         c = Case(host)
         ready(c.fmu)
-        assert c.run(c.fmu.doStep, currentCommunicationPoint=0.0,
-                     communicationStepSize=H)[0] == OK
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=1.0, communicationStepSize=H)
+        assert c.step(0.0)[0] == OK
+        st, msgs = c.step(1.0)
         assert st == ERROR
         refusal(msgs, "currentCommunicationPoint must be 0.02 s")
 
@@ -137,18 +111,12 @@ def test_set_fmu_state_recovers_from_an_error_exactly(plant):
         for c in (a, b):
             c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
         saved = a.fmu.getFMUstate()
-        assert a.run(a.fmu.doStep, currentCommunicationPoint=H, communicationStepSize=-H)[0] \
-            == ERROR
+        assert a.step(H, -H)[0] == ERROR
         st, msgs = a.run(a.fmu.getFMUstate)
         assert st == ERROR  # no state is taken in state Error
         refusal(msgs, "fmi2GetFMUstate", "state Error since")
         assert a.run(a.fmu.setFMUstate, saved) == (OK, [])
-        for k in range(1, 4):
-            for c in (a, b):
-                assert c.run(c.fmu.doStep, currentCommunicationPoint=k * H,
-                             communicationStepSize=H)[0] == OK
-        outs = [host.real(c.fmu, n) for c in (a, b) for n in ("north", "h", "theta")]
-        assert outs[:3] == outs[3:] and outs[0] > 0.0
+        assert_fly_alike(host, a, b, range(1, 4))
         a.fmu.freeFMUstate(saved)
 
 
@@ -160,10 +128,9 @@ def test_nonfinite_input_is_an_error_naming_it(plant, var, value):
         ready(c.fmu)
         c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
         c.fmu.setReal([c.vr(var)], [value])
-        outputs = [v.valueReference for v in host.md.modelVariables
-                   if v.causality == "output" and v.type == "Real"]
+        outputs = real_outputs(host)
         before = c.fmu.getReal(outputs)
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=H, communicationStepSize=H)
+        st, msgs = c.step(H)
         assert st == ERROR
         refusal(msgs, f"input '{var}' = {value!r} is not finite")
         assert c.fmu.getReal(outputs) == before
@@ -174,7 +141,7 @@ def test_two_nonfinite_inputs_are_both_named(plant):
         c = Case(host)
         ready(c.fmu)
         c.fmu.setReal([c.vr("rudder_cmd"), c.vr("wind_down")], [math.nan, math.inf])
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+        st, msgs = c.step(0.0)
         assert st == ERROR
         refusal(msgs, "input 'rudder_cmd' = nan, input 'wind_down' = inf is not finite")
 
@@ -184,11 +151,10 @@ def test_a_state_that_becomes_nonfinite_is_an_error(plant):
     thrust so large that the state overflows within one step."""
     with hosted(plant) as host:
         c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
+        into(c.fmu, "init")
         c.fmu.setReal([c.vr("init_u")], [1e300])
         c.fmu.exitInitializationMode()
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+        st, msgs = c.step(0.0)
         assert st == ERROR
         refusal(msgs, "fmi2DoStep(t=0.0 s, dt=0.02 s) failed: FloatingPointError: plant state "
                       "became non-finite at t = 0.0200 s")
@@ -207,7 +173,7 @@ def test_setting_what_the_fmu_computes_is_an_error_and_not_applied(plant, var, s
         ready(c.fmu)
         getter = c.fmu.getReal if setter == "setReal" else c.fmu.getInteger
         before = getter([c.vr(var)])
-        st, msgs = c.run(getattr(c.fmu, setter), [c.vr(var)], [value])
+        st, msgs = c.set(setter, var, value)
         assert st == ERROR
         line = refusal(msgs, f"fmi2{setter[0].upper()}{setter[1:]}", *words)
         assert "the value was not applied" in line
@@ -229,7 +195,7 @@ def test_fixed_parameter_after_initialization_is_an_error(plant, var, setter, va
     with hosted(plant) as host:
         c = Case(host)
         ready(c.fmu)
-        st, msgs = c.run(getattr(c.fmu, setter), [c.vr(var)], [value])
+        st, msgs = c.set(setter, var, value)
         assert st == ERROR
         refusal(msgs, f"'{var}'", "a fixed parameter",
                 "only inputs and tunable parameters may be set")
@@ -237,35 +203,26 @@ def test_fixed_parameter_after_initialization_is_an_error(plant, var, setter, va
 
 def test_fixed_parameter_in_initialization_mode_is_accepted(plant):
     with hosted(plant) as host:
-        c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
-        assert c.run(c.fmu.setReal, [c.vr("init_h")], [35.0]) == (OK, [])
-        c.fmu.exitInitializationMode()
-        assert host.real(c.fmu, "h") == 35.0
+        assert_fixed_parameter_settable_in_initialization(host)
 
 
 def test_setting_an_input_after_terminate_is_an_error(plant):
     with hosted(plant) as host:
         c = Case(host)
-        ready(c.fmu)
-        c.fmu.terminate()
-        st, msgs = c.run(c.fmu.setReal, [c.vr("elevator_cmd")], [0.0])
+        into(c.fmu, "terminated")
+        st, msgs = c.set("setReal", "elevator_cmd", 0.0)
         assert st == ERROR
         refusal(msgs, "'elevator_cmd'", "in state Terminated no fmi2Set* is allowed")
 
 
-@pytest.mark.parametrize("call, args", [("getReal", ([9999],)), ("setReal", ([9999], [1.0])),
-                                        ("getInteger", ([123456],)), ("getString", ([777],))])
+@pytest.mark.parametrize("call, args", UNKNOWN_REFERENCES)
 def test_unknown_value_reference_is_named(plant, call, args):
     with hosted(plant) as host:
         c = Case(host)
         ready(c.fmu)
         st, msgs = c.run(getattr(c.fmu, call), *args)
         assert st == ERROR
-        n = len(host.md.modelVariables)
-        refusal(msgs, f"fmi2{call[0].upper()}{call[1:]}",
-                f"unknown value reference {args[0][0]}", f"value references 0..{n - 1}")
+        refusal(msgs, *unknown_reference_words(host, call, args))
 
 
 def test_value_reference_of_another_type_is_named(plant):
@@ -278,35 +235,19 @@ def test_value_reference_of_another_type_is_named(plant):
 
 
 # ------------------------------------------------------------------ call sequence
-@pytest.mark.parametrize("sequence, failing, words", [
-    ([], "exitInitializationMode", ["fmi2ExitInitializationMode", "state Instantiated"]),
-    (["setupExperiment", "enterInitializationMode"], "enterInitializationMode",
-     ["fmi2EnterInitializationMode", "state Initialization Mode"]),
-    (["setupExperiment", "enterInitializationMode", "exitInitializationMode"],
-     "setupExperiment", ["fmi2SetupExperiment", "state stepComplete"]),
-    (["setupExperiment"], "setupExperiment", ["fmi2SetupExperiment", "called twice"]),
-    ([], "terminate", ["fmi2Terminate", "state Instantiated"]),
-    (["setupExperiment", "enterInitializationMode"], "terminate",
-     ["fmi2Terminate", "state Initialization Mode"]),
-])
+@pytest.mark.parametrize("sequence, failing, words", OUT_OF_ORDER)
 def test_out_of_order_calls_are_errors(plant, sequence, failing, words):
     with hosted(plant) as host:
-        c = Case(host)
-        for name in sequence:
-            call = getattr(c.fmu, name)
-            call(startTime=0.0) if name == "setupExperiment" else call()
-        call = getattr(c.fmu, failing)
-        st, msgs = c.run(call, startTime=0.0) if failing == "setupExperiment" else c.run(call)
+        st, msgs = out_of_order(Case(host), sequence, failing)
         assert st == ERROR
-        refusal(msgs, *words, "section 4.2.4" if "twice" not in words[1] else "once")
+        refusal(msgs, *words, out_of_order_rule(words))
 
 
-@pytest.mark.parametrize("var, value", [("init_h", math.nan), ("gps_period", math.inf)])
+@pytest.mark.parametrize("var, value", NONFINITE_PARAMETERS)
 def test_nonfinite_parameter_fails_initialization_naming_it(plant, var, value):
     with hosted(plant) as host:
         c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
+        into(c.fmu, "init")
         c.fmu.setReal([c.vr(var)], [value])
         st, msgs = c.run(c.fmu.exitInitializationMode)
         assert st == ERROR
@@ -317,8 +258,7 @@ def test_nonfinite_parameter_fails_initialization_naming_it(plant, var, value):
 def test_parameter_the_model_rejects_fails_initialization_then_reset_works(plant):
     with hosted(plant) as host:
         c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
+        into(c.fmu, "init")
         c.fmu.setReal([c.vr("substep")], [-0.005])
         st, msgs = c.run(c.fmu.exitInitializationMode)
         assert st == ERROR
@@ -329,12 +269,7 @@ def test_parameter_the_model_rejects_fails_initialization_then_reset_works(plant
 
 def test_nonfinite_input_set_in_initialization_is_refused_at_the_first_step(plant):
     with hosted(plant) as host:
-        c = Case(host)
-        c.fmu.setupExperiment(startTime=0.0)
-        c.fmu.enterInitializationMode()
-        c.fmu.setReal([c.vr("thrust_cmd")], [math.nan])
-        assert c.run(c.fmu.exitInitializationMode) == (OK, [])
-        st, msgs = c.run(c.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+        st, msgs = nan_input_set_in_initialization(host)
         assert st == ERROR
         refusal(msgs, "input 'thrust_cmd' = nan")
 

@@ -24,7 +24,7 @@ from native_support import (
     SUITE_MISSIONS,
     compile_probe,
     max_difference,
-    native_fmu,
+    native_fixture,
     pythonfmu_run,
     run_mission,
     staged_sources,
@@ -34,11 +34,7 @@ from test_conformance import trajectory
 pytestmark = pytest.mark.integration
 
 DATA = REPO / "src" / "plant" / "data"
-
-
-@pytest.fixture(scope="module")
-def plant() -> Path:
-    return native_fmu("MavPlant")
+plant = native_fixture("MavPlant")
 
 
 @pytest.fixture(scope="module")

@@ -22,16 +22,13 @@ from native_support import (
     SLOW,
     SUITE_MISSIONS,
     compile_probe,
-    native_fmu,
+    native_fixture,
     staged_sources,
 )
 
 pytestmark = pytest.mark.integration
 
-
-@pytest.fixture(scope="module")
-def sup() -> Path:
-    return native_fmu("WaypointSupervisor")
+sup = native_fixture("WaypointSupervisor")
 
 
 @pytest.fixture(scope="module")

@@ -5,11 +5,12 @@ the law is open loop: it holds the paper's trim commands (elevator -0.2592 rad,
 rudder 0.1255 rad, thrust 0.231 N; paper table of initial conditions).
 """
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
+from unitslave import UnitSlave
 
 
-class IgcControllerStandin(Fmi2Slave):
+class IgcControllerStandin(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.02)
     UNITS = {"q": "rad/s", "p": "rad/s", "r": "rad/s", "theta": "rad", "phi": "rad",
              "h": "m", "miss_distance": "m", "phi_ref": "rad", "h_ref": "m", "range": "m",
@@ -39,11 +40,3 @@ class IgcControllerStandin(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in self.UNITS:
-                real.set("unit", self.UNITS[sv.get("name")])
-        return root

@@ -7,8 +7,9 @@ hold the paper's trim values; thrust echoes thrust_cmd.
 
 import math
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
+from unitslave import UnitSlave
 
 TRIM = {"u": 7.78, "v": -0.43, "w": 1.81, "p": 0.0, "q": 0.0, "r": 0.0, "phi": -0.0361,
         "theta": 0.2304, "psi": 0.0, "north": 0.0, "east": 0.0, "h": 20.0,
@@ -23,7 +24,7 @@ UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "r
          "wind_down": "m/s"}
 
 
-class MavPlantStandin(Fmi2Slave):
+class MavPlantStandin(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.02)
 
     def __init__(self, **kwargs):
@@ -59,12 +60,5 @@ class MavPlantStandin(Fmi2Slave):
         self.thrust = self.thrust_cmd
         return True
 
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            name = sv.get("name")
-            unit = UNITS.get(name[5:] if name.startswith("init_") else name)
-            if real is not None and unit:
-                real.set("unit", unit)
-        return root
+    def unit(self, name):
+        return UNITS.get(name[5:] if name.startswith("init_") else name)  # init_x: x's unit

@@ -5,16 +5,16 @@ miss_distance, rho and phi_ref stay 0, mode 0). mission_complete after the last 
 
 import math
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
-
-UNITS = {"gps_north": "m", "gps_east": "m", "psi": "rad", "miss_distance": "m", "rho": "rad",
-         "range": "m", "phi_ref": "rad", "r_t": "m", "gps_v_north": "m/s", "gps_v_east": "m/s",
-         "course": "rad", "h_ref": "m", "h_ref_default": "m"}
+from unitslave import UnitSlave
 
 
-class WaypointSupervisorStandin(Fmi2Slave):
+class WaypointSupervisorStandin(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.02)
+    UNITS = {"gps_north": "m", "gps_east": "m", "psi": "rad", "miss_distance": "m", "rho": "rad",
+             "range": "m", "phi_ref": "rad", "r_t": "m", "gps_v_north": "m/s", "gps_v_east": "m/s",
+             "course": "rad", "h_ref": "m", "h_ref_default": "m"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -55,11 +55,3 @@ class WaypointSupervisorStandin(Fmi2Slave):
                 self.waypoint_index += 1
         self.mission_complete = self.waypoint_index >= len(self._wps)
         return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in UNITS:
-                real.set("unit", UNITS[sv.get("name")])
-        return root

@@ -4,11 +4,12 @@ u is computed at exitInitializationMode from the initial input y and then once p
 doStep from the input y at the start of the step (held over the step).
 """
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
+from unitslave import UnitSlave
 
 
-class ToyController(Fmi2Slave):
+class ToyController(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.5)
     UNITS = {"y": "m", "u": "m/s", "ref": "m", "gain": "1/s"}
 
@@ -31,11 +32,3 @@ class ToyController(Fmi2Slave):
     def do_step(self, current_time, step_size):
         self.u = self.gain * (self.ref - self.y)
         return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in self.UNITS:
-                real.set("unit", self.UNITS[sv.get("name")])
-        return root

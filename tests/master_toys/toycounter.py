@@ -5,11 +5,12 @@ h_seen [s] (its step size), done (Boolean: count >= limit), parity (Integer,
 count % 2, registered after the Boolean so output types interleave).
 """
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
+from unitslave import UnitSlave
 
 
-class ToyCounter(Fmi2Slave):
+class ToyCounter(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
     UNITS = {"t_seen": "s", "h_seen": "s"}
 
@@ -36,11 +37,3 @@ class ToyCounter(Fmi2Slave):
         self.done = self.count >= self.limit
         self.parity = self.count % 2
         return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in self.UNITS:
-                real.set("unit", self.UNITS[sv.get("name")])
-        return root

@@ -2,12 +2,13 @@
 False (pythonfmu turns that into fmi2Discard). Output y [m] = time of the last step.
 """
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
+from unitslave import UnitSlave
 
 
-class ToyFailer(Fmi2Slave):
+class ToyFailer(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.1)
     UNITS = {"y": "m", "fail_time": "s"}
 
@@ -26,11 +27,3 @@ class ToyFailer(Fmi2Slave):
             return False
         self.y = current_time + step_size
         return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in self.UNITS:
-                real.set("unit", self.UNITS[sv.get("name")])
-        return root

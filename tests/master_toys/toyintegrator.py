@@ -5,11 +5,12 @@ number of doStep calls), t_seen [s] (the currentCommunicationPoint of the last s
 Parameter x0 [m] is visible as the output x during initialization.
 """
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
+from unitslave import UnitSlave
 
 
-class ToyIntegrator(Fmi2Slave):
+class ToyIntegrator(UnitSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.5)
     UNITS = {"x": "m", "u": "m/s", "x0": "m", "t_seen": "s"}
 
@@ -37,11 +38,3 @@ class ToyIntegrator(Fmi2Slave):
         self.steps += 1
         self.t_seen = current_time
         return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            real = sv.find("Real")
-            if real is not None and sv.get("name") in self.UNITS:
-                real.set("unit", self.UNITS[sv.get("name")])
-        return root
