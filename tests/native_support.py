@@ -3,6 +3,7 @@ compiler, the staged sources, runs of our master on scenarios with chosen FMU fi
 
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
 import subprocess
@@ -19,8 +20,10 @@ _BUILT: dict[str, Path] = {}
 
 
 def _root() -> Path:
+    """This test process's build folder, removed when the process ends."""
     if not _ROOT:
         _ROOT.append(Path(tempfile.mkdtemp(prefix="native-tests-")))
+        atexit.register(shutil.rmtree, _ROOT[0], ignore_errors=True)
     return _ROOT[0]
 
 

@@ -20,7 +20,7 @@ from supervisor.algorithm import (
     output,
     update,
 )
-from supervisor.params import SupervisorParams, Waypoint, load_params
+from supervisor.params import Waypoint, load_params
 
 DEG = math.pi / 180.0
 
