@@ -109,7 +109,7 @@ def test_registry_and_cli_arguments():
     assert set(SPECS) == {"MavPlant", "IgcController", "WaypointSupervisor", "MavEnvironment",
                           "MavSensors"}
     assert SPECS["IgcController"].packages == ("controller", "plant", "fmikit")
-    assert SPECS["MavSensors"].packages == ("sensors", "environment", "fmikit")
+    assert SPECS["MavSensors"].packages == ("sensors", "environment", "plant", "fmikit")
     parser = argparse.ArgumentParser()
     add_arguments_build(parser)
     args = parser.parse_args(["--only", "MavPlant", "WaypointSupervisor"])
