@@ -29,8 +29,8 @@ demo: $(STAMP) fmus
 	$(VENV)/bin/mav-igc run scenarios/rectangle.toml --out results/rectangle
 
 test: $(STAMP)
-	@echo "make: every test, in-process and FMU integration (9.5 min measured on 2 busy cores;"
-	@echo "      make test-fast, 4 min, is the edit-run loop)"
+	@echo "make: every test, in-process and FMU integration (7.5 min measured on 2 idle cores,"
+	@echo "      9.5 on busy ones; make test-fast, under 2 min, is the edit-run loop)"
 	$(PY) -m pytest -q
 
 # the in-process tests without FMU builds, syntheses or calibrations: the edit-run loop
@@ -38,7 +38,7 @@ test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not integration and not slow"
 
 bench: $(STAMP) fmus
-	@echo "make: every benchmark (15.5 min measured on 2 busy cores; progress on stderr, the table on stdout)"
+	@echo "make: every benchmark (4 min measured on 2 idle cores, 15.5 on busy ones; progress on stderr, the table on stdout)"
 	$(PY) -m benchmarks.run
 
 lint: $(STAMP)

@@ -42,7 +42,7 @@ TARGETS = {"realtime_factor": (">=", 200.0), "overhead_ratio": ("<=", 1.3),
            "campaign_1000_s": ("<=", 600.0)}
 MAV_IGC = Path(sys.executable).with_name("mav-igc")
 #: what `make bench` takes, said up front (measured on the machine named below)
-EXPECTED, EXPECTED_WHEN = "about 16 min", "2026-12-16, 2 cores at load 4-8; less when idle"
+EXPECTED, EXPECTED_WHEN = "about 4 min", "2026-12-16, 2 idle cores; up to 16 min at load 4-8"
 
 
 def _worker(kind: str, scenario: Path, repeats: int, *extra) -> dict:
