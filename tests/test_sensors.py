@@ -33,7 +33,7 @@ def truth(t: float) -> dict:
             "w": 1.8 + 0.1 * math.cos(0.9 * t), "p": 0.1 * math.sin(2 * t),
             "q": -0.0 if t == 0 else 0.05 * math.sin(3 * t), "r": 0.1 * math.sin(0.5 * t),
             "phi": -0.03 + 0.2 * math.sin(0.4 * t), "theta": 0.23 + 0.02 * math.sin(1.3 * t),
-            "psi": 0.05 * t}
+            "psi": 0.05 * t, "airspeed": 8.1 + 0.3 * math.sin(0.6 * t)}
 
 
 def run(parameters: dict, steps: list[float], inputs=truth, restore_at=None):
@@ -146,3 +146,17 @@ def test_bad_parameters_name_the_parameter(given, match):
     with pytest.raises(ParameterError, match=match):
         STEPPER.configure(STEPPER.parameter_values(given))
 
+
+
+def test_noise_streams_never_move():
+    """A seed keeps its errors when a channel is added: p .. h draw the streams they drew
+    before the airspeed channel (2i, 2i+1), the GPS 14 .. 19, the airspeed 20 and 21; no
+    two draws share a stream."""
+    from sensors.stepper import GPS_STREAMS, channel_streams
+
+    streams = {c: channel_streams(i) for i, c in enumerate(CHANNELS)}
+    assert [streams[c] for c in ("p", "q", "r", "phi", "theta", "psi", "h")] == [
+        (2 * i, 2 * i + 1) for i in range(7)]
+    assert GPS_STREAMS == (14, 15, 16, 17, 18, 19) and streams["airspeed"] == (20, 21)
+    every = [s for pair in streams.values() for s in pair] + list(GPS_STREAMS)
+    assert len(every) == len(set(every))

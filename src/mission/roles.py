@@ -33,6 +33,7 @@ from mission.errors import InterfaceMismatchError
 from plant.interface import DECLARATION as PLANT
 from sensors.interface import DECLARATION as SENSORS
 from sensors.interface import TRUTH as SENSOR_TRUTH
+from sensors.params import CHANNELS as SENSOR_CHANNELS
 from supervisor.interface import DECLARATION as SUPERVISOR
 
 __all__ = [
@@ -132,9 +133,8 @@ DEFAULT_CONNECTIONS: tuple[Connection, ...] = tuple(
 
 #: plant output -> the sensors output that replaces it for the supervisor and controller
 SENSED: Mapping[str, str] = MappingProxyType({
-    "gps_north": "gps_north", "gps_east": "gps_east", "gps_v_north": "gps_v_north",
-    "gps_v_east": "gps_v_east", "psi": "psi_meas", "q": "q_meas",
-    "theta": "theta_meas", "h": "h_meas", "p": "p_meas", "r": "r_meas", "phi": "phi_meas"})
+    **{g: g for g in ("gps_north", "gps_east", "gps_v_north", "gps_v_east")},
+    **{c: f"{c}_meas" for c in SENSOR_CHANNELS}})
 
 _FULL_ORDER = ("environment", "sensors", "supervisor", "controller", "plant")
 

@@ -29,11 +29,12 @@ TRUTH = {
     "phi": ("rad", "true roll angle, 3-2-1 Euler"),
     "theta": ("rad", "true pitch angle, 3-2-1 Euler"),
     "psi": ("rad", "true heading, 3-2-1 Euler, clockwise from north"),
+    "airspeed": ("m/s", "true airspeed Va, relative to the air mass"),
 }
 #: channel -> unit of its value
 UNITS = {c: TRUTH[c][0] for c in CHANNELS}
 _WHAT = {"p": "roll rate", "q": "pitch rate", "r": "yaw rate", "phi": "roll angle",
-         "theta": "pitch angle", "psi": "heading", "h": "altitude"}
+         "theta": "pitch angle", "psi": "heading", "h": "altitude", "airspeed": "airspeed"}
 
 
 def _channel_parameters(c: str):

@@ -12,8 +12,9 @@ __all__ = ["CHANNELS", "DATA_FILE", "DEFAULTS", "ERROR_PARAMETERS", "PARAMETER_K
 
 DATA_FILE = "sensors.toml"
 
-#: the channels measured at every sample (truth input name = channel name)
-CHANNELS = ("p", "q", "r", "phi", "theta", "psi", "h")
+#: the channels measured at every sample (truth input name = channel name): rates,
+#: attitudes, barometric altitude, pitot airspeed
+CHANNELS = ("p", "q", "r", "phi", "theta", "psi", "h", "airspeed")
 _CHANNEL_KEYS = tuple(f"{kind}_{c}" for c in CHANNELS
                       for kind in ("noise", "bias", "bias_sigma", "bias_tau"))
 _GPS_KEYS = ("gps_period", "gps_latency", "gps_noise", "gps_bias_sigma", "gps_bias_tau",

@@ -1,13 +1,14 @@
 """The Sensors as a pure discrete-time stepper (`STEPPER`), no FMI.
 
 Samples on the grid t_k = k * sample_period (k integer). Channels c in p, q, r, phi,
-theta, psi, h, at every sample k:
+theta, psi, h, airspeed, at every sample k:
 
-    c_meas(k) = c(t) + bias_c + b_c(k) + noise_c z(2i, k),
-    b_c(k) = a_c b_c(k-1) + bias_sigma_c sqrt(1 - a_c^2) z(2i+1, k),  a_c = e^{-Ts / tau_c},
-    b_c(k0) = bias_sigma_c z(2i+1, k0)   (stationary start),
+    c_meas(k) = c(t) + bias_c + b_c(k) + noise_c z(w_c, k),
+    b_c(k) = a_c b_c(k-1) + bias_sigma_c sqrt(1 - a_c^2) z(w_c + 1, k),  a_c = e^{-Ts / tau_c},
+    b_c(k0) = bias_sigma_c z(w_c + 1, k0)   (stationary start),
 
-i the channel's position. GPS fix j at sample j * m (m = gps_period / sample_period):
+w_c = 2i for the channel's position i in p .. h, 20 for the airspeed (`channel_streams`:
+the stream numbers never move). GPS fix j at sample j * m (m = gps_period / sample_period):
 
     fix_j = [north, east](t) + b_gps(j) + gps_noise [z(14, j), z(15, j)],
     b_gps(j) = a b_gps(j-1) + gps_bias_sigma sqrt(1 - a^2) [z(16, j), z(17, j)],
@@ -42,13 +43,24 @@ from plant.dynamics import ground_velocity
 from sensors.interface import DECLARATION
 from sensors.params import CHANNELS
 
-__all__ = ["Config", "SensState", "STEPPER", "DOMAIN", "configure", "GPS_STREAMS"]
+__all__ = ["Config", "SensState", "STEPPER", "DOMAIN", "configure", "GPS_STREAMS",
+           "channel_streams"]
 
 DOMAIN = 0x6D61762D73656E31  # "mav-sen1": the sensors' noise domain
 _Outputs = DECLARATION.Outputs
-_N_CH = len(CHANNELS)
-#: GPS streams: north noise, east noise, north bias, east bias, v_north noise, v_east noise
-GPS_STREAMS = tuple(range(2 * _N_CH, 2 * _N_CH + 6))
+#: the noise streams never move, so a seed keeps its errors when channels are added: the
+#: first seven channels (p .. h) draw z(2i) and z(2i+1), the GPS z(14) .. z(19) (north
+#: noise, east noise, north bias, east bias, v_north noise, v_east noise), channels added
+#: later (airspeed) from z(20) on
+_FIRST = 7
+GPS_STREAMS = tuple(range(2 * _FIRST, 2 * _FIRST + 6))
+
+
+def channel_streams(i: int) -> tuple[int, int]:
+    """(white noise, bias) streams of channel i of CHANNELS."""
+    base = 2 * i if i < _FIRST else GPS_STREAMS[-1] + 1 + 2 * (i - _FIRST)
+    return base, base + 1
+
 _IN = {name: i for i, name in enumerate(DECLARATION.inputs)}
 _CH_IN = tuple(_IN[c] for c in CHANNELS)
 
@@ -139,7 +151,8 @@ def configure(values: dict[str, Any]) -> Config:
         channels.append(Channel(noise, bias, sigma, a, q,
                                 noise == 0.0 and bias == 0.0 and sigma == 0.0))
         slot = []
-        for stream, on in ((2 * i, noise > 0.0), (2 * i + 1, sigma > 0.0)):
+        white, drift = channel_streams(i)
+        for stream, on in ((white, noise > 0.0), (drift, sigma > 0.0)):
             slot.append(len(streams) if on else -1)
             if on:
                 streams.append(stream)
