@@ -28,7 +28,7 @@ memoryless law.
 
 Arithmetic: numpy loads and checks the gain files; each sample runs on Python floats (the
 state a tuple), every sum in the order written, F (Y - Y_trim) column by column from zero:
-a third of numpy's per-sample cost for 3 x 8 numbers, and the native C's order, so the two
+about half numpy's per-sample cost for 3 x 8 numbers, and the native C's order, so the two
 agree bit for bit (tests/test_native_controller.py).
 
 Timing: step(t_k, ...) uses the inputs present at t_k; the command it returns is the output
@@ -172,7 +172,7 @@ def scaled_miss_distance(d: float, r_a: float, r0: float) -> float:
 
 class _Gain(NamedTuple):
     """A gain file's numbers as Python floats (tuples), for the per-sample arithmetic: on
-    floats the law costs a third of the numpy version, and every sum runs in the order
+    floats the law costs about half the numpy version, and every sum runs in the order
     written, the native C's order (so the two are bit-identical)."""
 
     F: tuple  # 3 rows of n_y

@@ -415,7 +415,7 @@ def output(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
         phi_ref = 0.0
     else:
         phi_ref = math.copysign(params.phi_r, geo.rho)
-    h_ref = wp.altitude if math.isfinite(wp.altitude) else params.h_ref_default
+    h_ref = float(wp.altitude if math.isfinite(wp.altitude) else params.h_ref_default)
     return SupervisorOutputs(  # (the state's fields hold ints and bools: no casts)
         miss_distance=geo.miss_distance, rho=geo.rho, range=geo.range, mode=state.mode,
         phi_ref=phi_ref, waypoint_index=state.waypoint_index,

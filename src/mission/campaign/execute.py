@@ -163,10 +163,14 @@ def _local(tasks: Iterator[dict], workers: int):
         close_helpers(kill=kill)
 
 
+_REFUSED_FOR = 3.0  # s a tcp:// port may refuse before the scheduler counts as absent
+
+
 def _refused_at_once(address: str) -> None:
-    """Raise the OSError of a tcp:// address whose port refuses a connection (nothing
-    listens there): at once, where the Dask client would retry for its 20 s timeout. Any
-    other outcome is left to the client (a slow network, another protocol)."""
+    """Raise the OSError of a tcp:// address whose port keeps refusing connections for
+    `_REFUSED_FOR` (nothing listens there), where the Dask client would retry for its 20 s
+    timeout; a scheduler that starts listening within that time is reached. Any other
+    outcome is left to the client (a slow network, another protocol)."""
     import socket
     from urllib.parse import urlsplit
 
@@ -179,12 +183,17 @@ def _refused_at_once(address: str) -> None:
         return  # the client names what is wrong with the address
     if host is None or port is None:
         return
-    try:
-        socket.create_connection((host, port), timeout=5.0).close()
-    except ConnectionRefusedError:
-        raise
-    except OSError:
-        return
+    deadline = time.monotonic() + _REFUSED_FOR
+    while True:  # a scheduler still starting refuses for a moment: retry for a while
+        try:
+            socket.create_connection((host, port), timeout=5.0).close()
+            return
+        except ConnectionRefusedError:
+            if time.monotonic() >= deadline:
+                raise
+            time.sleep(0.25)
+        except OSError:
+            return
 
 
 def connect(address: str):
