@@ -467,12 +467,9 @@ def test_timeseries_only_when_asked(tmp_path):
 
 
 @pytest.mark.integration
-def test_fmu_runner_gives_the_direct_table(tmp_path, built_fmus):
+def test_fmu_runner_gives_the_direct_table(tmp_path, fmus):
     """runner = "fmu" (the three FMUs, a scaled plant through a written data file) flies
     the same table as the in-process runner, to the last digit."""
-    fmus = {r: built_fmus(n) for r, n in (("plant", "MavPlant"),
-                                         ("controller", "IgcController"),
-                                         ("supervisor", "WaypointSupervisor"))}
     body = (f'"plant.fmu" = "{fmus["plant"]}"\n"controller.fmu" = "{fmus["controller"]}"\n'
             f'"supervisor.fmu" = "{fmus["supervisor"]}"\n'
             '"system.scheme" = { dist = "grid", values = ["gauss-seidel", "jacobi"] }\n'

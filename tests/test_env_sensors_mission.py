@@ -143,12 +143,10 @@ def test_sensor_errors_change_the_flight_and_the_seed_selects_them(tmp_path):
 
 @pytest.mark.integration
 def test_fmu_engine_equals_in_process_loop_on_a_turbulent_mission(built_fmus, tmp_path):
+    from mission.roles import ROLES
     from mission.run import run_scenario
 
-    fmus = {role: built_fmus(name) for role, name in (
-        ("plant", "MavPlant"), ("controller", "IgcController"),
-        ("supervisor", "WaypointSupervisor"), ("environment", "MavEnvironment"),
-        ("sensors", "MavSensors"))}
+    fmus = {role: built_fmus(spec.fmu_name) for role, spec in ROLES.items()}  # all five
     text = (SCENARIOS / "straight_crosswind.toml").read_text()
     text = text.replace("duration = 90.0", "duration = 8.0")
     for role, path in fmus.items():

@@ -326,8 +326,9 @@ def _scenario_system(built_fmus, tmp_path):
     from mission.scenario import build_system, load_scenario
 
     text = SCENARIO.read_text()
-    fmus = {r: built_fmus(n) for r, n in (("plant", "MavPlant"), ("controller", "IgcController"),
-                                          ("supervisor", "WaypointSupervisor"))}
+    from native_support import mission_fmus
+
+    fmus = mission_fmus(built_fmus)
     for role, path in fmus.items():
         text = text.replace(f"[{role}]\n", f"[{role}]\nfmu = \"{path}\"\n", 1)
     path = tmp_path / "straight.toml"

@@ -21,6 +21,7 @@ from native_support import (
     REPO,
     compile_host,
     max_difference,
+    mission_fmus,
     native_fmu,
     read_host_rows,
     run_mission,
@@ -83,9 +84,7 @@ def test_c_host_flies_the_native_plant_without_python_like_our_master(host, tmp_
 def _native_rectangle():
     from native_support import mission_system
 
-    fmus = {"plant": native_fmu("MavPlant"), "controller": native_fmu("IgcController"),
-            "supervisor": native_fmu("WaypointSupervisor")}
-    return mission_system(REPO / "scenarios" / "rectangle.toml", fmus)
+    return mission_system(REPO / "scenarios" / "rectangle.toml", mission_fmus(native_fmu))
 
 
 def test_c_host_flies_the_rectangle_with_the_native_fmus_like_our_master(host, tmp_path):
@@ -489,8 +488,7 @@ def test_mixed_scenario_native_plant_with_pythonfmu_components_in_a_fresh_proces
     from mission.campaign.spec import set_key
 
     doc = (REPO / "scenarios" / "straight.toml").read_text()
-    fmus = {"plant": native_fmu("MavPlant"), "controller": built_fmus("IgcController"),
-            "supervisor": built_fmus("WaypointSupervisor")}
+    fmus = dict(mission_fmus(built_fmus), plant=native_fmu("MavPlant"))
     data = tomllib.loads(doc)
     for role, p in fmus.items():
         set_key(data, f"{role}.fmu", str(p))
@@ -522,10 +520,7 @@ def _fmus(built_fmus, native: bool) -> dict[str, Path]:
     exists (native.SPECS)."""
     from native import SPECS
 
-    names = {"plant": "MavPlant", "controller": "IgcController",
-             "supervisor": "WaypointSupervisor"}
-    return {r: native_fmu(n) if native and n in SPECS else built_fmus(n)
-            for r, n in names.items()}
+    return mission_fmus(lambda n: native_fmu(n) if native and n in SPECS else built_fmus(n))
 
 
 def test_libcosim_flies_the_rectangle_with_the_native_fmus(built_fmus, tmp_path):
