@@ -502,6 +502,11 @@ def test_ships_its_import_closure_and_declared_data_only(fmu):
         for rel in ("plant/dynamics.py", "plant/fmu.py", "controller/synthesis.py",
                     "controller/designer.py"):
             assert f"{vendor}/{rel}" not in vendored, rel
+    if name == "MavSensors":  # plant.dynamics.ground_velocity, not the plant's model
+        assert f"{vendor}/plant/dynamics.py" in vendored
+        for rel in ("plant/stepper.py", "plant/fmu.py", "plant/kernel.py",
+                    "plant/integrate.py"):
+            assert f"{vendor}/{rel}" not in vendored, rel
 
 
 def test_declares_origin_license_and_host_python(fmu):
