@@ -63,23 +63,29 @@ def test_shipped_wind_scenarios_wire_environment_and_sensors():
             assert f"sensors.{c}_meas -> controller.{c}" in cons
             assert f"plant.{c} -> sensors.{c}" in cons
         assert "sensors.gps_v_north -> supervisor.gps_v_north" in cons
-        # the sensors have no pitot model: the airspeed the law reads is the plant's
-        assert not any(x.startswith("plant.") and "-> supervisor" in x or
-                       x.startswith("plant.") and "-> controller" in x
-                       for x in cons - {"plant.airspeed -> controller.airspeed"})
+        # the pitot: the airspeed the law reads is the sensors', nothing plant -> law
+        assert "sensors.airspeed_meas -> controller.airspeed" in cons
+        assert "plant.airspeed -> sensors.airspeed" in cons
+        assert not any(x.startswith("plant.") and ("-> supervisor" in x or "-> controller" in x)
+                       for x in cons)
         env = s.component("environment").parameters
-        # the MAV starts at its trim air velocity in the moving air (ground = air + wind)
-        p = s.component("plant").parameters
-        wn, we = env["mean_wind_north"], env["mean_wind_east"]
-        cf, sf = math.cos(p["init_phi"]), math.sin(p["init_phi"])
-        ct, st = math.cos(p["init_theta"]), math.sin(p["init_theta"])
-        cp, sp = math.cos(p["init_psi"]), math.sin(p["init_psi"])
+        assert env["turbulence_axis"] == pytest.approx(
+            math.atan2(env["mean_wind_east"], env["mean_wind_north"]))
+        # the MAV starts at its trim air velocity in the air that moves at t = 0, the
+        # environment's first output (mean, shear, the turbulence's first draw): ground =
+        # air + wind, the wind triangle written out here (3-2-1 R_nb)
+        run = run_direct(s, duration=0.02)
+        row = {c: run.result.signal(c)[0] for c in run.result.columns}
+        wind = [row[f"environment.wind_{a}"] for a in ("north", "east", "down")]
+        assert abs(wind[2]) > 0.05  # the turbulence is on at t = 0 (not only the mean wind)
+        cf, sf = math.cos(row["plant.phi"]), math.sin(row["plant.phi"])
+        ct, st = math.cos(row["plant.theta"]), math.sin(row["plant.theta"])
+        cp, sp = math.cos(row["plant.psi"]), math.sin(row["plant.psi"])
         R_nb = np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
                          [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
                          [-st, sf * ct, cf * ct]])
-        air = np.array([p["init_u"], p["init_v"], p["init_w"]]) - R_nb.T @ [wn, we, 0.0]
+        air = np.array([row["plant.u"], row["plant.v"], row["plant.w"]]) - R_nb.T @ wind
         assert air == pytest.approx([7.78, -0.43, 1.81], abs=1e-4)  # paper's trim
-        assert env["turbulence_axis"] == pytest.approx(math.atan2(we, wn))
     light = load_scenario(SCENARIOS / "rectangle_turbulence_light.toml", check_fmus=False)
     assert light.component("environment").parameters["w20"] == W20_PRESETS["light"]
 

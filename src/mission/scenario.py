@@ -395,8 +395,10 @@ def load_scenario(path: Path | str, check_fmus: bool = True, *,
 def _air_relative_start(ctx: _Ctx, components: list[ComponentSpec]) -> list[ComponentSpec]:
     """plant.initial_velocity = "air": the plant's init_u, v, w (given or the paper's) are
     the body velocity relative to the air mass, so the ground-relative state the plant
-    starts from adds the steady wind at t = 0 (plant wind_* parameters, or the
-    environment's mean wind) in body axes. No wind: nothing changes."""
+    starts from adds the wind at t = 0 in body axes: the plant's wind_* parameters, or
+    the environment's whole wind at its first sample (mean, shear, the turbulence's
+    first draw, gusts: `_environment_wind_at_start`), so that a turbulent start is not a
+    gust step. No wind: nothing changes."""
     by_role = {c.role: c for c in components}
     plant = by_role["plant"]
     src = by_role.get("environment")
@@ -411,10 +413,12 @@ def _air_relative_start(ctx: _Ctx, components: list[ComponentSpec]) -> list[Comp
         return float(v)
 
     wind = [number(src or plant, n, 0.0) for n in names]
+    get = {n: number(plant, f"init_{n}", PAPER_INITIAL[n]) for n in PAPER_INITIAL}
+    if src is not None:
+        wind = _environment_wind_at_start(src, get["h"], wind)
     if not any(wind):
         return components
     p = dict(plant.parameters)
-    get = {n: number(plant, f"init_{n}", PAPER_INITIAL[n]) for n in PAPER_INITIAL}
     u, v, w = body_velocity_in_wind(get["u"], get["v"], get["w"], get["phi"], get["theta"],
                                     get["psi"], wind)
     p.update(init_u=u, init_v=v, init_w=w)
@@ -422,6 +426,24 @@ def _air_relative_start(ctx: _Ctx, components: list[ComponentSpec]) -> list[Comp
     new = ComponentSpec(plant.role, plant.fmu, plant.fmu_key, plant.step,
                         MappingProxyType(p), plant.fmu_given, MappingProxyType(keys))
     return [new if c is plant else c for c in components]
+
+
+def _environment_wind_at_start(env: ComponentSpec, h0: float, mean: list) -> list[float]:
+    """The wind [north, east, down] the environment gives at t = 0 for an aircraft at h0
+    [m]: the mean wind, the shear at h0, the turbulence's first (stationary) draw and any
+    gust, from mav-igc's environment model with the scenario's parameters (what the
+    MavEnvironment FMU and the in-process loop output at their first sample). Parameters
+    it cannot take (another environment FMU's, or bad values, which that component's
+    initialisation reports): the mean wind."""
+    from environment.stepper import STEPPER
+
+    try:
+        cfg = STEPPER.configure(STEPPER.parameter_values(dict(env.parameters)))
+        u = STEPPER.declaration.Inputs(h=h0)
+        y = STEPPER.output(0.0, STEPPER.initial(0.0, u, cfg), u, cfg)
+    except Exception:  # noqa: BLE001 - the component itself names what is wrong
+        return mean
+    return [float(y.wind_north), float(y.wind_east), float(y.wind_down)]
 
 
 def body_velocity_in_wind(ur: float, vr: float, wr: float, phi: float, theta: float,
