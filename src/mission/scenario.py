@@ -413,12 +413,13 @@ def _air_relative_start(ctx: _Ctx, components: list[ComponentSpec]) -> list[Comp
         return float(v)
 
     wind = [number(src or plant, n, 0.0) for n in names]
-    get = {n: number(plant, f"init_{n}", PAPER_INITIAL[n]) for n in PAPER_INITIAL}
-    if src is not None:
-        wind = _environment_wind_at_start(src, get["h"], wind)
+    h0 = plant.parameters.get("init_h", PAPER_INITIAL["h"])
+    if src is not None and isinstance(h0, int | float) and not isinstance(h0, bool):
+        wind = _environment_wind_at_start(src, float(h0), wind)
     if not any(wind):
-        return components
+        return components  # (a bad init_* then gets the plant's own message)
     p = dict(plant.parameters)
+    get = {n: number(plant, f"init_{n}", PAPER_INITIAL[n]) for n in PAPER_INITIAL}
     u, v, w = body_velocity_in_wind(get["u"], get["v"], get["w"], get["phi"], get["theta"],
                                     get["psi"], wind)
     p.update(init_u=u, init_v=v, init_w=w)
