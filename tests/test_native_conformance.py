@@ -111,7 +111,8 @@ def test_outputs_in_initialization_mode_follow_the_inputs_set(fmu, built_fmus):
 
     got, ref = reads(path), reads(built_fmus(name))
     tc.assert_rows_equal(ref, got, f"{name}: outputs read in initialization mode")
-    assert got[1] == got[2] == got[3] or name != "IgcController"  # no input reaches them
-    if name != "IgcController":
+    if name == "IgcController":
+        assert got[1] == got[2] == got[3]  # no input reaches them
+    else:
         assert got[1] != got[0] and got[3] != got[1], name  # they followed the inputs
     assert got[4] == got[3]  # exit: the same values, parameters final

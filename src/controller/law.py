@@ -86,7 +86,9 @@ N_STATE = len(LawState)
 _H, _PHI, _D = int(LawInput.H), int(LawInput.PHI), int(LawInput.MISS_DISTANCE)
 _MODE, _PHI_REF, _H_REF = int(LawInput.MODE), int(LawInput.PHI_REF), int(LawInput.H_REF)
 _RANGE, _VA, _WP = int(LawInput.RANGE), int(LawInput.AIRSPEED), int(LawInput.WAYPOINT_INDEX)
-_S_H_CMD, _S_T_SWITCH = int(LawState.H_CMD), int(LawState.T_SWITCH)
+_S_CMD, _S_OFFSET = int(LawState.ELEVATOR), int(LawState.OFFSET_E)  # 3 slots each
+_S_H_CMD, _S_H_RATE, _S_T_SWITCH = int(LawState.H_CMD), int(LawState.H_RATE), \
+    int(LawState.T_SWITCH)
 _S_LAST_MODE, _S_LAST_WP = int(LawState.LAST_MODE), int(LawState.LAST_WP)
 _S_LAST_PHI_REF = int(LawState.LAST_PHI_REF)
 
@@ -263,8 +265,11 @@ def command(u, params: LawParams) -> np.ndarray:
 def initial(params: LawParams) -> tuple:
     """State before the first sample (a tuple in `LawState` slots): the held command is the
     IGC operating-point trim, nothing shaped or switched yet."""
-    e, r, th = params.gains[0].u_trim
-    return (e, r, th, 0.0, 0.0, 0.0, -math.inf, math.nan, 0.0, math.nan, math.nan, math.nan)
+    x = [math.nan] * N_STATE
+    x[_S_CMD:_S_CMD + 3] = params.gains[0].u_trim
+    x[_S_OFFSET:_S_OFFSET + 3] = (0.0, 0.0, 0.0)
+    x[_S_T_SWITCH], x[_S_H_RATE] = -math.inf, 0.0
+    return tuple(x)
 
 
 def _shaped_altitude(h_c: float, h: float, h_ref: float, params: LawParams, dt: float):
@@ -302,16 +307,20 @@ def step(t: float, x, u, params: LawParams, dt: float = SAMPLE_PERIOD) -> tuple:
     switched = (not math.isfinite(last_mode) or mode != last_mode
                 or phi_ref != x[_S_LAST_PHI_REF] or wp != x[_S_LAST_WP])
     T = params.transfer_time
-    offset, t_switch = x[3:6], x[_S_T_SWITCH]
-    if switched and T > 0.0:
-        offset = [a - b for a, b in zip(x[:3], raw, strict=True)]  # bumpless at the switch
-        t_switch = t
-    w = max(0.0, 1.0 - (t - t_switch) / T) if T > 0.0 else 0.0
-    e, r, th = _sat([a + w * b for a, b in zip(raw, offset, strict=True)], g)
-    return (e, r, th, *offset, t_switch, h_new, h_rate, mode, wp, phi_ref)
+    out = list(x)
+    if switched and T > 0.0:  # bumpless at the switch
+        out[_S_OFFSET:_S_OFFSET + 3] = [a - b for a, b in
+                                        zip(x[_S_CMD:_S_CMD + 3], raw, strict=True)]
+        out[_S_T_SWITCH] = t
+    w = max(0.0, 1.0 - (t - out[_S_T_SWITCH]) / T) if T > 0.0 else 0.0
+    out[_S_CMD:_S_CMD + 3] = _sat([a + w * b for a, b in
+                                   zip(raw, out[_S_OFFSET:_S_OFFSET + 3], strict=True)], g)
+    out[_S_H_CMD], out[_S_H_RATE] = h_new, h_rate
+    out[_S_LAST_MODE], out[_S_LAST_WP], out[_S_LAST_PHI_REF] = mode, wp, phi_ref
+    return tuple(out)
 
 
 def output(t: float, x, u, params: LawParams) -> tuple:
     """Output: the held command [elevator rad, rudder rad, thrust N] (no direct
     feedthrough between samples)."""
-    return tuple(x[:3])
+    return tuple(x[_S_CMD:_S_CMD + 3])

@@ -17,7 +17,15 @@ from typing import Any, NamedTuple
 
 from controller.gains import SAMPLE_PERIOD, default_gain_path
 from controller.interface import DECLARATION, LAW_OPTIONS
-from controller.law import N_STATE, LawParams, check_options, initial, load_law_params, step
+from controller.law import (
+    N_STATE,
+    LawParams,
+    check_options,
+    initial,
+    load_law_params,
+    output,
+    step,
+)
 from fmikit.component import FileCache, ParameterError, SampleClock, Stepper
 
 __all__ = ["Config", "STEPPER", "configure"]
@@ -47,7 +55,7 @@ def _initial(t0: float, u, cfg: Config):
     return initial(cfg.law)
 
 def _output(t: float, x, u, cfg: Config) -> tuple:
-    return _new(_Outputs, x[:3])
+    return _new(_Outputs, output(t, x, u, cfg.law))
 
 def _step(t: float, dt: float, x, u, cfg: Config):
     ticks = cfg.clock.ticks(t, dt)
@@ -55,7 +63,7 @@ def _step(t: float, dt: float, x, u, cfg: Config):
         period, law = cfg.clock.period, cfg.law
         for k in ticks:
             x = step(k * period, x, u, law, period)
-    return x, _new(_Outputs, x[:3])
+    return x, _new(_Outputs, output(t + dt, x, u, cfg.law))
 
 def _save(x) -> list[float]:
     return list(x)

@@ -442,7 +442,7 @@ def _environment_wind_at_start(env: ComponentSpec, h0: float, mean: list) -> lis
         cfg = STEPPER.configure(STEPPER.parameter_values(dict(env.parameters)))
         u = STEPPER.declaration.Inputs(h=h0)
         y = STEPPER.output(0.0, STEPPER.initial(0.0, u, cfg), u, cfg)
-    except Exception:  # noqa: BLE001 - the component itself names what is wrong
+    except (TypeError, ValueError):  # (InputError is one) the component names what is wrong
         return mean
     return [float(y.wind_north), float(y.wind_east), float(y.wind_down)]
 

@@ -47,7 +47,7 @@ STATE = ("ELEVATOR", "RUDDER", "THRUST", "OFFSET_E", "OFFSET_R", "OFFSET_T", "T_
 SIGNATURES = {"initial": ["params"], "step": ["t", "x", "u", "params", "dt"],
               "_raw": ["u", "params", "h_c", "h_rate", "y_d", "va"],
               "_shaped_altitude": ["h_c", "h", "h_ref", "params", "dt"],
-              "scaled_miss_distance": ["d", "r_a", "r0"], "command": ["u", "params"]}
+              "scaled_miss_distance": ["d", "r_a", "r0"]}
 
 
 def check_contract() -> None:

@@ -1,1 +1,1 @@
-"""mav-igc sensors package: GPS, rate, attitude and altitude errors (the MavSensors FMU)."""
+"""mav-igc sensors package: GPS, rate, attitude, altitude and airspeed errors (MavSensors)."""

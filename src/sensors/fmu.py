@@ -13,6 +13,6 @@ __all__ = ["MavSensorsSlave"]
 
 
 class MavSensorsSlave(StepperSlave):
-    """GPS, rate, attitude and altitude errors with the project's FMU contract."""
+    """GPS, rate, attitude, altitude and airspeed errors with the project's FMU contract."""
 
     stepper = STEPPER

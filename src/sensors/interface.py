@@ -54,8 +54,8 @@ DECLARATION = Declaration(
     role="sensors",
     description=("Sensor errors between the MAV's truth and its guidance and control: GPS "
                  "fixes with white noise, Gauss-Markov bias and latency, held between fixes; "
-                 "noise and biases on rates, attitudes and altitude (counter-based seeded "
-                 "noise; zero errors pass the truth through unchanged)"),
+                 "noise and biases on rates, attitudes, altitude and airspeed (counter-based "
+                 "seeded noise; zero errors pass the truth through unchanged)"),
     step=_D["sample_period"],
     variable_step=True,
     variables=(
@@ -78,7 +78,8 @@ DECLARATION = Declaration(
         integer("seed", "parameter",
                 "noise seed, 0 .. 2^31 - 1: equal seeds give bit-identical errors", _D["seed"]),
         real("sample_period", "parameter", "s",
-             "sample period of the rate, attitude and altitude channels", _D["sample_period"]),
+             "sample period of the rate, attitude, altitude and airspeed channels",
+             _D["sample_period"]),
         real("gps_period", "parameter", "s",
              "GPS fix period (a multiple of sample_period)", _D["gps_period"]),
         real("gps_latency", "parameter", "s",

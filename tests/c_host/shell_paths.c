@@ -44,7 +44,7 @@ static fmi2Component ready(const char *name) {
 static int steps(fmi2Component c, int from, int n) {
     int k;
     for (k = from; k < from + n; ++k)
-        if (fmi2DoStep(c, k * 0.02, 0.02, fmi2True) != fmi2OK) return 0;
+        if (fmi2DoStep(c, k * MAV_FIXED_PERIOD, MAV_FIXED_PERIOD, fmi2True) != fmi2OK) return 0;
     return 1;
 }
 
@@ -97,7 +97,7 @@ int main(void) {
           "serialize into a short buffer is refused");
     /* a refused call put a in state Error: a get still answers, SetFMUstate recovers */
     CHECK(fmi2GetReal(a, &north, 1, y2) == fmi2OK, "get in state Error");
-    CHECK(fmi2DoStep(a, 0.4, 0.02, fmi2True) == fmi2Error, "no step in state Error");
+    CHECK(fmi2DoStep(a, 0.4, MAV_FIXED_PERIOD, fmi2True) == fmi2Error, "no step in state Error");
     CHECK(fmi2SetFMUstate(a, s1) == fmi2OK, "set state out of Error");
     CHECK(steps(a, 20, 5), "steps after recovering");
 

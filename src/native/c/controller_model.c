@@ -127,13 +127,13 @@ static int ctl_raw(MavInstance *m, const double *u, double h_c, double h_rate, d
                         mode);
     roll = mode == 1.0;
     g = &CTL_GAINS[roll];
-    for (j = 0; j < 6; ++j) y[j] = u[j];
+    for (j = 0; j < CTL_D; ++j) y[j] = u[j]; /* the measured Y before y_d */
     y[CTL_D] = y_d;
 #if CTL_NY == 8
     if (!isfinite(va))
         return mav_fail(m, "InputError", "the gain has eight outputs (airspeed) but the input "
                                          "'airspeed' is not finite");
-    y[7] = va;
+    y[CTL_NY - 1] = va;
 #else
     (void)va;
 #endif

@@ -418,7 +418,7 @@ static int model_configure(MavInstance *m) {
     c.h_ref_default = V_h_ref_default;
     /* SupervisorParams: R_rollhold = 0 is derived, min_turn_radius(airspeed, phi_r) */
     c.R_rollhold = (V_R_rollhold == 0.0 && 0.0 < V_phi_r && V_phi_r < SUP_PI / 2)
-                       ? V_airspeed * V_airspeed / (9.80665 * tan(V_phi_r)) : V_R_rollhold;
+                       ? V_airspeed * V_airspeed / (SUP_G0 * tan(V_phi_r)) : V_R_rollhold;
     c.rollhold_margin = V_rollhold_margin;
     c.missed_samples = V_missed_samples;
     c.advance_on_missed = strcmp(V_on_missed, SUP_ON_MISSED_ADVANCE) == 0;
@@ -562,7 +562,7 @@ static void sup_update(MavInstance *m, double t) {
     int32_t k;
     if (d->mission_complete) return;
     sup_track_fix(m);
-    chi = sup_uses_course(m) ? sup_wrap_pi(V_psi + d->crab) : V_psi;
+    chi = sup_course(m); /* after the fix: its crab */
     for (k = 0; k < d->n_wp + 1; ++k) {
         SupGeometry g;
         double r_a, threshold;
