@@ -8,8 +8,8 @@ failed (one line each on stderr, the others are still built), 2 bad input.
 import argparse
 import sys
 
-from fmikit.buildall import add_arguments_build, run_build
-from fmikit.errors import InputError
+from mavigc.fmi.errors import InputError
+from mavigc.mission.buildcli import add_arguments_build, run_build
 
 
 def main(argv: list[str] | None = None) -> int:

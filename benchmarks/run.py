@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 from benchmarks.scenario import ROOT, native_scenario_for_bench, scenario_for_bench
-from mission.progress import duration
+from mavigc.mission.progress import duration
 
 TARGETS = {"realtime_factor": (">=", 200.0), "overhead_ratio": ("<=", 1.3),
            "native_realtime_factor": (">=", 1000.0), "native_overhead_ratio": ("<=", 1.3),
@@ -215,7 +215,7 @@ def bench_design(repeats: int, stage=None):
     """Wall time of `mav-igc design` (once: it is long) and `--quick` (median of repeats),
     writing to a temporary folder. A run that exits non-zero is timed all the same and
     its exit code and last stderr line are kept (the figure is then flagged)."""
-    if importlib.util.find_spec("mission.designcli") is None:
+    if importlib.util.find_spec("mavigc.mission.designcli") is None:
         return None, "mav-igc design not available (mission.designcli missing)"
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -292,7 +292,7 @@ def main(argv=None) -> int:
                     help="also time one campaign of RUNS runs (the issue's 1000; ~6 min)")
     ap.add_argument("--quiet", action="store_true", help="no progress, only the table")
     args = ap.parse_args(argv)
-    from mission.progress import Console
+    from mavigc.mission.progress import Console
 
     ui = Console(quiet=args.quiet)
     t_all = time.perf_counter()

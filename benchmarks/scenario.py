@@ -19,7 +19,7 @@ def real_controller_available(fmu_dir: Path) -> str | None:
     if importlib.util.find_spec("controller.law") is None:
         return "controller.law missing"
     try:
-        from controller.law import load_law_params
+        from mavigc.components.igc.law import load_law_params
 
         load_law_params()
     except Exception as exc:  # gains missing or invalid

@@ -27,8 +27,8 @@ def pin_one_core() -> int:
 def _fmu(path, repeats):
     from dataclasses import replace
 
-    from master.engine import run_system
-    from mission.scenario import build_system, load_scenario
+    from mavigc.cosim.engine import run_system
+    from mavigc.mission.scenario import build_system, load_scenario
 
     out = []
     for _ in range(repeats):
@@ -53,8 +53,8 @@ def _fmu(path, repeats):
 
 def _direct(path, repeats, profile=False):
     from benchmarks.scenario import real_controller_available
-    from mission.run import TRIM_HOLD, run_direct
-    from mission.scenario import load_scenario
+    from mavigc.mission.run import TRIM_HOLD, run_direct
+    from mavigc.mission.scenario import load_scenario
 
     sc = load_scenario(path)
     ctl_fmu = sc.component("controller").fmu
@@ -79,8 +79,8 @@ def _libcosim(path, repeats, ticks):
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    from master.system import NS_PER_S
-    from mission.scenario import build_system, load_scenario
+    from mavigc.cosim.system import NS_PER_S
+    from mavigc.mission.scenario import build_system, load_scenario
 
     log_output_level(CosimLogLevel.ERROR)
     sc = load_scenario(path)
@@ -166,7 +166,7 @@ def _bridge(path, repeats):
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
 
-    from mission.scenario import build_system, load_scenario
+    from mavigc.mission.scenario import build_system, load_scenario
 
     system, _options = build_system(load_scenario(path))
     calls, get1 = {}, {}

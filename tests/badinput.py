@@ -19,7 +19,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 STRAIGHT = (ROOT / "scenarios" / "straight.toml").read_text()
-MAV = [sys.executable, "-m", "mission.cli"]
+MAV = [sys.executable, "-m", "mavigc.mission.cli"]
 LONG_NAME = "n" * 300  # longer than any Linux file system allows for one name (255 bytes)
 
 
@@ -108,7 +108,7 @@ class Sandbox:
 def in_process(argv: list[str], capsys) -> tuple[int, list[str], str]:
     """`mission.cli.main(argv)`: (exit code, stderr lines, stdout); a usage error's
     SystemExit gives its code."""
-    from mission.cli import main
+    from mavigc.mission.cli import main
 
     try:
         code = main([str(a) for a in argv])

@@ -21,8 +21,8 @@ def built_fmus(tmp_path_factory):
     ("MavPlant", "IgcController", "WaypointSupervisor"). Each spec is built once into
     its own folder of a session temp dir and reused by every later request.
     """
-    from fmikit.build import build_fmu
-    from fmikit.buildall import SPECS
+    from mavigc.fmi.build import build_fmu
+    from mavigc.mission.buildcli import SPECS
 
     root = tmp_path_factory.mktemp("fmus")
     cache: dict = {}

@@ -36,8 +36,8 @@ def cc() -> str:
 
 def native_fmu(name: str) -> Path:
     """The native FMU `name` (native.SPECS), built once per test process."""
-    from native import SPECS
-    from native.build import build_native_fmu
+    from mavigc.fmi.native.build import build_native_fmu
+    from mavigc.mission.buildcli import NATIVE as SPECS
 
     cc()
     if name not in _BUILT:
@@ -50,7 +50,7 @@ def mission_fmus(build) -> dict[str, Path]:
     the `built_fmus` fixture for the pythonfmu ones): {"plant": MavPlant, "controller":
     IgcController, "supervisor": WaypointSupervisor} (the roles and their FMU names:
     mission.roles.ROLES)."""
-    from mission.roles import OPTIONAL_ROLES, ROLES
+    from mavigc.mission.roles import OPTIONAL_ROLES, ROLES
 
     return {role: build(spec.fmu_name) for role, spec in ROLES.items()
             if role not in OPTIONAL_ROLES}
@@ -77,7 +77,7 @@ def staged_sources(name: str) -> Path:
 
 def compile_probe(source: Path, sources: Path, exe: Path) -> Path:
     """A C test program that #includes an FMU's translation unit."""
-    from native.build import CFLAGS, fmi2_headers
+    from mavigc.fmi.native.build import CFLAGS, fmi2_headers
 
     flags = [f for f in CFLAGS if f not in ("-shared", "-fPIC", "-fvisibility=hidden")]
     cmd = [cc(), *flags, "-Wno-unused-function", f"-I{fmi2_headers()}", f"-I{sources}",
@@ -93,8 +93,8 @@ def mission_system(scenario: Path, fmus: dict[str, Path], scheme: str | None = N
     set scenario keys ("plant.parameters.param_file": ...)."""
     from dataclasses import replace
 
-    from mission.campaign.spec import set_key
-    from mission.scenario import build_system, load_scenario
+    from mavigc.mission.campaign.spec import set_key
+    from mavigc.mission.scenario import build_system, load_scenario
 
     doc = tomllib.loads(Path(scenario).read_text(encoding="utf-8"))
     for role, path in fmus.items():
@@ -110,7 +110,7 @@ def mission_system(scenario: Path, fmus: dict[str, Path], scheme: str | None = N
 def run_mission(scenario: Path, fmus: dict[str, Path], scheme: str | None = None,
                 **overrides):
     """Our master (master.engine.run_system) on `scenario` with the FMU files `fmus`."""
-    from master.engine import run_system
+    from mavigc.cosim.engine import run_system
 
     return run_system(*mission_system(scenario, fmus, scheme, **overrides))
 
@@ -150,7 +150,7 @@ _PY_RUNS: dict = {}
 # ------------------------------------------------------------------ the C mission host
 def compile_host(exe: Path, source: Path | None = None) -> Path:
     """tests/c_host/mission_host.c (no Python in it), against fmpy's FMI 2 headers."""
-    from native.build import fmi2_headers
+    from mavigc.fmi.native.build import fmi2_headers
 
     src = source or HERE / "c_host" / "mission_host.c"
     cmd = [cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", "-g", f"-I{fmi2_headers()}",
@@ -172,7 +172,7 @@ def write_system_file(system, n_ticks: int, columns: list[str], folder: Path) ->
 
     from fmpy.simulation import settable_in_initialization_mode, settable_in_instantiated
 
-    from master.system import resolve
+    from mavigc.cosim.system import resolve
 
     system = resolve(system)
     code = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}

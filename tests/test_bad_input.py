@@ -83,9 +83,9 @@ def test_scenario_path_longer_than_the_file_system_allows(box, capsys):
 def test_too_many_ticks_are_refused_before_anything_runs(box, capsys, monkeypatch):
     """The tick bound (MAX_TICKS) is checked where the tick is known: 90 s at 0.02 s are
     4500 ticks; with the bound lowered to 1000 the scenario is refused, nothing allocated."""
-    import mission.scenario
+    import mavigc.mission.scenario
 
-    monkeypatch.setattr(mission.scenario, "MAX_TICKS", 1000)
+    monkeypatch.setattr(mavigc.mission.scenario, "MAX_TICKS", 1000)
     path = box.file("s.toml", scenario_text())
     box.snapshot()
     code, err, _ = in_process(["run", path, "--direct"], capsys)
@@ -96,7 +96,7 @@ def test_too_many_ticks_are_refused_before_anything_runs(box, capsys, monkeypatc
 
 def test_scenario_bounds_are_the_documented_ones():
     """scenarios/README.md states the bounds the loader enforces."""
-    from mission.scenario import MAX_DURATION, MAX_TICKS
+    from mavigc.mission.scenario import MAX_DURATION, MAX_TICKS
 
     doc = (ROOT / "scenarios" / "README.md").read_text()
     assert f"{MAX_DURATION:g} s" in doc and f"{MAX_TICKS:_}".replace("_", " ") in doc
@@ -137,7 +137,7 @@ def _plant_file(box, case):
     if case == "non_numeric":  # the packaged file with CL0's value the string 'abc'
         lines = [('CL0 = { value = "abc", unit = "1", source = "test" }'
                   if ln.startswith("CL0 = {") else ln)
-                 for ln in (ROOT / "src" / "plant" / "data" / "mav150.toml").read_text()
+                 for ln in (ROOT / "src/mavigc/components/plant/data/mav150.toml").read_text()
                  .splitlines()]
         assert any("abc" in ln for ln in lines)
         return box.file("p.toml", "\n".join(lines) + "\n"), fragments
@@ -229,12 +229,12 @@ def test_output_folder_that_cannot_be_written_is_refused_before_the_run(
         out, fragments, box, capsys, monkeypatch):
     """Checked before the mission runs (the run would be lost): the run itself is made to
     fail loudly, so a check that came after it would show."""
-    import mission.run
+    import mavigc.mission.run
 
     def no_run(*a, **k):
         raise AssertionError("the mission ran although its output folder is unusable")
 
-    monkeypatch.setattr(mission.run, "run_direct_system", no_run)
+    monkeypatch.setattr(mavigc.mission.run, "run_direct_system", no_run)
     target = {"LONG": box.root / LONG_NAME, "SIBLING": box.root / ("s" * 250),
               "FILE/out": box.file("f.txt", "x") / "out"}.get(out, Path(out))
     path = box.file("s.toml", scenario_text())
@@ -258,13 +258,13 @@ def test_too_long_scenario_name_leaves_no_results_folder(box, capsys):
 def test_a_write_that_fails_midway_leaves_nothing(box, capsys, monkeypatch):
     """The disk fills up while the result is written: one line, exit 2, no half-written
     folder, no temporary sibling, not even the parent folders the write created."""
-    import mission.results
+    import mavigc.mission.results
 
     def full(path, result):
         Path(path).write_text("time [s]\n0.0\n")  # part of the file is out
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(mission.results, "write_csv", full)
+    monkeypatch.setattr(mavigc.mission.results, "write_csv", full)
     path = box.file("s.toml", scenario_text())
     box.snapshot()
     out = box.root / "new" / "deeper" / "out"
@@ -285,14 +285,14 @@ def test_a_write_that_fails_midway_leaves_nothing(box, capsys, monkeypatch):
                                                            "cannot write in /proc"]),
 ], ids=["build", "export-ssp", "design"])
 def test_other_commands_check_their_output_first(argv, fragments, box, capsys, monkeypatch):
-    import controller.designer
-    import fmikit.buildall
+    import mavigc.components.igc.designer
+    import mavigc.mission.buildcli
 
     def no_work(*a, **k):
         raise AssertionError("the work started although its output cannot be written")
 
-    monkeypatch.setattr(controller.designer, "design_igc_robust", no_work)
-    monkeypatch.setattr(fmikit.buildall, "build_all", no_work)
+    monkeypatch.setattr(mavigc.components.igc.designer, "design_igc_robust", no_work)
+    monkeypatch.setattr(mavigc.mission.buildcli, "build_all", no_work)
     box.snapshot()
     code, err, _ = in_process(argv, capsys)
     assert code == 2
@@ -369,8 +369,8 @@ def _wait_started(proc) -> list[str]:
 def compiled_plant():
     """The plant's C kernel compiled into this session's cache (MAV_IGC_CACHE, which the
     subprocesses inherit), so a run starts flying at once instead of compiling first."""
-    from plant.integrate import uses_kernel
-    from plant.params import load_params
+    from mavigc.components.plant.integrate import uses_kernel
+    from mavigc.components.plant.params import load_params
 
     uses_kernel(load_params())
 
@@ -403,9 +403,9 @@ def test_direct_run_interrupted_writes_its_partial_result(sig, box, compiled_pla
 def test_deferred_signal_stops_the_executor_between_two_steps():
     """In process: a SIGTERM inside `deferred()` ends `run_direct` before its first step
     (status "interrupted", one row), and the handlers are back afterwards."""
-    from master.direct import run_direct
-    from master.interrupt import deferred
-    from mission.scenario import build_system, load_scenario
+    from mavigc.cosim.direct import run_direct
+    from mavigc.cosim.interrupt import deferred
+    from mavigc.mission.scenario import build_system, load_scenario
 
     scenario = load_scenario(ROOT / "scenarios" / "straight.toml", check_fmus=False)
     system, options = build_system(scenario, direct=True)
@@ -452,8 +452,8 @@ def test_interrupted_campaign_removes_its_helpers_temporary_folders(box):
 def test_sigterm_during_a_command_is_143_and_one_line(box):
     """Any command: SIGTERM stops it like Ctrl-C (cleanups run), 143, one line."""
     proc = subprocess.Popen(
-        [sys.executable, "-c", "import os, signal, sys; from mission import cli; "
-         "import mission.plantcli; mission.plantcli.run_trim = lambda a: os.kill(os.getpid(), "
+        [sys.executable, "-c", "import os, signal, sys; from mavigc.mission import cli; "
+         "import mavigc.mission.plantcli as m; m.run_trim = lambda a: os.kill(os.getpid(), "
          "signal.SIGTERM) or 0; sys.exit(cli.main(['trim']))"],
         cwd=box.work, env=box.env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = proc.communicate(timeout=120)

@@ -19,7 +19,7 @@ from badinput import (
     with_fmus,
 )
 
-GAIN = json.loads((ROOT / "src" / "controller" / "data" / "igc_gain.json").read_text())
+GAIN = json.loads((ROOT / "src/mavigc/components/igc/data/igc_gain.json").read_text())
 GAIN_FILES = {
     "not_utf8": (b'{"format": "mav-igc-gain/1", "note": "\xff"}',
                  ["gain file is not UTF-8", "offset 38"]),
@@ -56,13 +56,13 @@ def test_bad_gain_file_for_modes(box, capsys):
     box.assert_clean()
 
 
-SUPERVISOR = (ROOT / "src" / "supervisor" / "data" / "supervisor.toml").read_text()
+SUPERVISOR = (ROOT / "src/mavigc/components/supervisor/data/supervisor.toml").read_text()
 SUPERVISOR_FILES = {
     "not_utf8": (b"\xfe" + SUPERVISOR.encode(), ["supervisor data file is not UTF-8",
                                                   "offset 0"]),
     "folder": (None, ["supervisor data file is a folder"]),
     "non_numeric": (SUPERVISOR.replace("[r_t]\nvalue = 10.0", "[r_t]\nvalue = 'ten'", 1),
-                    ["key 'r_t' must be a finite number, got 'ten'"]),
+                    ["key 'r_t': value must be a number, got 'ten'"]),
 }
 
 
@@ -70,8 +70,8 @@ SUPERVISOR_FILES = {
 def test_bad_supervisor_data_file(case, box):
     """The supervisor's loader (the FMU and the in-process stepper use it): one line
     naming the file and the key, an InputError (exit 2 at the CLI, fmi2Error in the FMU)."""
-    from fmikit.errors import InputError
-    from supervisor.params import load_params
+    from mavigc.components.supervisor.params import load_params
+    from mavigc.fmi.errors import InputError
 
     content, fragments = SUPERVISOR_FILES[case]
     assert "[r_t]\nvalue = 10.0" in SUPERVISOR  # the case edits what is there
@@ -91,12 +91,13 @@ def test_design_seed_scipy_cannot_take_is_refused_at_once(argv, fragments, box, 
                                                           monkeypatch):
     """scipy takes seeds < 2^32 only: refused by the option's parser before any GA work
     (which took 3.5 minutes before failing with a traceback)."""
-    import controller.designer
+
+    import mavigc.components.igc.designer
 
     def no_design(*a, **k):
         raise AssertionError("the design ran with a seed it cannot take")
 
-    monkeypatch.setattr(controller.designer, "design_igc_robust", no_design)
+    monkeypatch.setattr(mavigc.components.igc.designer, "design_igc_robust", no_design)
     box.snapshot()
     code, err, out = in_process(argv, capsys)
     assert code == 2 and out == ""

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.campaign.execute import read_rows, run_campaign
-from mission.campaign.plantscale import (
+from mavigc.mission.campaign.execute import run_campaign
+from mavigc.mission.campaign.plantscale import (
     EFFECTIVENESS,
     controller_trim,
     dump_doc,
@@ -33,13 +33,14 @@ from mission.campaign.plantscale import (
     scaled_params,
     scaled_stepper,
 )
-from mission.campaign.report import wilson
-from mission.campaign.spec import CampaignError, load_campaign, set_key
-from mission.scenario import load_scenario
+from mavigc.mission.campaign.spec import CampaignError, load_campaign, set_key
+from mavigc.mission.campaign.store import read_rows
+from mavigc.mission.scenario import load_scenario
+from mavigc.mission.stats import wilson
 
 ROOT = Path(__file__).resolve().parents[1]
 RECT = ROOT / "scenarios" / "rectangle.toml"
-MAV = [sys.executable, "-m", "mission.cli"]
+MAV = [sys.executable, "-m", "mavigc.mission.cli"]
 
 
 def _campaign(tmp_path: Path, body: str, name: str = "c.toml", runs: int = 4,
@@ -198,7 +199,7 @@ def test_scenario_from_document_equals_the_file():
 
 
 def test_scaled_parameters_are_exact_products_and_survive_a_file(tmp_path):
-    from plant.params import load_params
+    from mavigc.components.plant.params import load_params
 
     base = load_params()
     p = scaled_params("", {"mass": 1.1, "inertia": 0.8, "s_yy": 1.25})
@@ -214,7 +215,7 @@ def test_scaled_parameters_are_exact_products_and_survive_a_file(tmp_path):
 def test_effectiveness_scales_the_deviation_from_trim():
     """u_eff = u_trim + k (sat(u) - u_trim): at the trim command the plant steps exactly
     as the unscaled one; off trim it steps as the unscaled plant given trim + k (u - trim)."""
-    from plant.stepper import STEPPER
+    from mavigc.components.plant.stepper import STEPPER
 
     k = {n: f for n, f in zip(EFFECTIVENESS, (0.8, 1.2, 0.9), strict=True)}
     trim = controller_trim("")
@@ -244,28 +245,29 @@ def test_effectiveness_scales_the_deviation_from_trim():
 def test_wind_start_in_air_keeps_the_air_relative_state(tmp_path):
     """initial = "air": with the wind the initial airspeed, alpha and beta are those of the
     scenario in still air (plant.dynamics.air_data)."""
-    from plant.dynamics import air_data
+    from mavigc.components.plant.dynamics import air_data
+    from plant_support import start_velocity
 
     camp = load_campaign(_campaign(tmp_path, "[wind]\ninitial = \"air\"\nspeed = 2.5\n"
                                    "from = 2.0"))
     doc, derived = camp.scenario_doc(camp.run(0))
     assert derived["plant.parameters.wind_north"] == pytest.approx(-2.5 * math.cos(2.0))
-    from mission.scenario import load_scenario
+    from mavigc.mission.scenario import load_scenario
 
     assert doc["plant"]["initial_velocity"] == "air"
     pw = load_scenario(RECT, check_fmus=False, data=doc).component("plant").parameters
     p0 = tomllib.loads(RECT.read_text())["plant"]["parameters"]
     still = air_data(p0["init_u"], p0["init_v"], p0["init_w"], p0["init_phi"],
                      p0["init_theta"], p0["init_psi"], 0.0, 0.0, 0.0)
-    windy = air_data(pw["init_u"], pw["init_v"], pw["init_w"], pw["init_phi"],
-                     pw["init_theta"], pw["init_psi"], pw["wind_north"], pw["wind_east"], 0.0)
+    windy = air_data(*start_velocity(pw), pw["init_phi"], pw["init_theta"], pw["init_psi"],
+                     pw["wind_north"], pw["wind_east"], 0.0)
     assert np.allclose(still[3:], windy[3:], atol=1e-12)
     ground = load_campaign(_campaign(tmp_path, "[wind]\ninitial = \"ground\"\nspeed = 2.5\n"
                                      "from = 2.0", "g.toml"))
     gdoc = ground.scenario_doc(ground.run(0))[0]
     assert gdoc["plant"]["initial_velocity"] == "ground"
     pg = load_scenario(RECT, check_fmus=False, data=gdoc).component("plant").parameters
-    assert pg["init_u"] == p0["init_u"]
+    assert start_velocity(pg)[0] == p0["init_u"]
 
 
 # ---- running: local pool, Dask, failures, resume ---------------------------------------
@@ -293,7 +295,7 @@ def test_local_campaign_writes_table_summary_plots(tmp_path):
     assert all((out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
                for f in ("trajectories.png", "success.png", "cross_track_cdf.png"))
     # the row is what a single run of that scenario gives (mission.run.run_direct)
-    from mission.campaign.worker import run_task
+    from mavigc.mission.campaign.worker import run_task
 
     row0, _ = run_task(load_campaign(path).task(load_campaign(path).run(0)))
     mine = next(r for r in rows if r["index"] == 0)
@@ -350,7 +352,7 @@ def test_unreachable_scheduler_is_bad_input(tmp_path):
 
 _SABOTAGE = """
 import os, signal, time
-import mission.campaign.worker as w
+import mavigc.mission.campaign.worker as w
 _real = w.run_task
 def run_task(task):
     if task["index"] == 1:
@@ -391,7 +393,7 @@ def test_crash_and_hang_are_recorded_and_the_campaign_goes_on(tmp_path):
 
 _SLOW = """
 import time
-import mission.campaign.worker as w
+import mavigc.mission.campaign.worker as w
 _real = w.run_task
 def run_task(task):
     if task["index"] >= 2:

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from mission.cli import main
+from mavigc.mission.cli import main
 
 
 def test_trim_json_keys_and_units(capsys):
@@ -26,7 +26,7 @@ def test_trim_json_carries_the_papers_values_where_the_paper_gives_them(capsys):
     """README: `trim --json` is "straight level trim vs the paper" - the paper's values
     (its table of initial conditions, plant.paper) are in the JSON at 8 m/s level flight,
     and null at a condition the paper gives no trim for."""
-    from plant.paper import PAPER_TRIM
+    from mavigc.components.plant.paper import PAPER_TRIM
 
     assert main(["trim", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -69,7 +69,7 @@ def test_modes_json_schema(capsys):
     (["trim", "--airspeed", "-3"], "airspeed must be a positive number"),
 ])
 def test_bad_input_is_one_line_exit_2(argv, fragment):
-    p = subprocess.run([sys.executable, "-m", "mission.cli", *argv], capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", *argv], capture_output=True,
                        text=True)
     assert p.returncode == 2, p.stderr
     assert fragment in p.stderr and "Traceback" not in p.stderr, p.stderr
@@ -78,7 +78,8 @@ def test_bad_input_is_one_line_exit_2(argv, fragment):
 
 def test_mission_commands_do_not_import_the_synthesis_stack():
     """A run imports what it needs to fly, not cvxpy (memory target of the benchmarks)."""
-    code = ("import sys; from mission.cli import _parser; _parser(); import mission.run; "
+    code = ("import sys; from mavigc.mission.cli import _parser; _parser(); "
+            "import mavigc.mission.run; "
             "print('cvxpy' in sys.modules, 'scipy.optimize' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
@@ -116,13 +117,13 @@ def test_closed_loop_margins_json_shape_and_targets(capsys):
 
 
 def test_margins_need_closed_loop():
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "modes", "--margins"],
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "modes", "--margins"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--margins needs --closed-loop" in p.stderr
 
 
 def test_robustness_needs_closed_loop():
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "modes", "--robustness"],
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "modes", "--robustness"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--robustness needs --closed-loop" in p.stderr
 
@@ -137,7 +138,7 @@ def test_robustness_needs_closed_loop():
 def test_bad_output_or_design_input_is_one_line_exit_2(argv):
     """Checked before any work: no traceback, nothing written (the design would take minutes)."""
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
-    p = subprocess.run([sys.executable, "-m", "mission.cli", *argv], capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", *argv], capture_output=True,
                        text=True, cwd=root, timeout=120)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
@@ -147,8 +148,8 @@ def test_design_that_finds_no_gain_is_one_line_exit_1_and_writes_nothing(
         tmp_path, capsys, monkeypatch):
     """A synthesis failure ('no IGC gain meets the robust targets') is not a traceback:
     one line, exit 1, no gain file."""
-    from controller import designer
-    from controller.synthesis import DesignError
+    from mavigc.components.igc import designer
+    from mavigc.components.igc.synthesis import DesignError
 
     def fail(*a, **k):
         raise DesignError("no IGC gain meets the robust targets (best index 3.2)")
@@ -166,7 +167,7 @@ def test_design_that_finds_no_gain_is_one_line_exit_1_and_writes_nothing(
 
 
 def _packaged_pair():
-    from controller.gains import default_gain_path
+    from mavigc.components.igc.gains import default_gain_path
 
     return (json.loads(default_gain_path("igc").read_text()),
             json.loads(default_gain_path("rollhold").read_text()))
@@ -178,8 +179,8 @@ def test_a_gain_that_fails_its_screen_is_never_written(tmp_path, capsys, monkeyp
     candidate is tried, up to --attempts."""
     import numpy as np
 
-    from controller import designer
-    from mission import robustness
+    from mavigc.components.igc import designer
+    from mavigc.mission import robustness
 
     igc, rh = _packaged_pair()
     calls = []

@@ -2,7 +2,7 @@
 
 Every test is parametrised over MavPlant, WaypointSupervisor and IgcController. The
 controller is skipped with "controller FMU not built yet" only while the module
-src/controller/fmu.py does not exist; once it exists its build must succeed and pass.
+src/mavigc/components/igc/fmu.py does not exist; once it exists its build must succeed and pass.
 
 References: FMI 2.0.4 standard (section 2.2.7 causality/variability/initial table,
 2.1.8 FMU state, 2.1.5 reset, 4.2.1 logger), `fmpy validate` (fmpy 0.3.32), and the
@@ -28,11 +28,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / "src"
 NAMES = ("MavPlant", "WaypointSupervisor", "IgcController", "MavEnvironment", "MavSensors")
-SLAVE_MODULE = {"MavPlant": SRC / "plant" / "fmu.py",
-                "WaypointSupervisor": SRC / "supervisor" / "fmu.py",
-                "IgcController": SRC / "controller" / "fmu.py",
-                "MavEnvironment": SRC / "environment" / "fmu.py",
-                "MavSensors": SRC / "sensors" / "fmu.py"}
+SLAVE_MODULE = {"MavPlant": SRC / "mavigc" / "components" / "plant" / "fmu.py",
+                "WaypointSupervisor": SRC / "mavigc" / "components" / "supervisor" / "fmu.py",
+                "IgcController": SRC / "mavigc" / "components" / "igc" / "fmu.py",
+                "MavEnvironment": SRC / "mavigc" / "components" / "environment" / "fmu.py",
+                "MavSensors": SRC / "mavigc" / "components" / "sensors" / "fmu.py"}
 STEP = 0.02  # [s] docs/develop.md: every FMU runs at 0.02 s
 
 # Inputs as offset + slope*t + amp*sin(omega*t) (Integer: rounded, Boolean: > 0.5);
@@ -440,7 +440,7 @@ def shipped_closure(path: Path):
     archive: follows imports (also inside functions) through every shipped module the
     slave module (resources/slavemodule.txt) reaches.
     """
-    from fmikit.build import import_closure
+    from mavigc.fmi.build import import_closure
 
     with zipfile.ZipFile(path) as zf:
         locate, files = zip_locator(zf)
@@ -472,7 +472,7 @@ def test_ships_its_import_closure_and_declared_data_only(fmu):
     import importlib.util
     from pathlib import PurePosixPath
 
-    from fmikit.buildall import SPECS
+    from mavigc.mission.buildcli import SPECS
 
     name, path = fmu
     closure, files = shipped_closure(path)
@@ -498,14 +498,15 @@ def test_ships_its_import_closure_and_declared_data_only(fmu):
             assert int.from_bytes(head[4:8], "little") == 0b11, n  # CHECKED_HASH
             assert head[8:16] == importlib.util.source_hash(zf.read(src)), n
     if name == "IgcController":  # the issue's example: one constant from plant.paper
-        assert f"{vendor}/plant/paper.py" in vendored
-        for rel in ("plant/dynamics.py", "plant/fmu.py", "controller/synthesis.py",
-                    "controller/designer.py"):
+        assert f"{vendor}/mavigc/components/plant/paper.py" in vendored
+        for rel in ("mavigc/components/plant/dynamics.py", "mavigc/components/plant/fmu.py",
+                    "mavigc/components/igc/synthesis.py",
+                    "mavigc/components/igc/designer.py"):
             assert f"{vendor}/{rel}" not in vendored, rel
     if name == "MavSensors":  # plant.dynamics.ground_velocity, not the plant's model
-        assert f"{vendor}/plant/dynamics.py" in vendored
-        for rel in ("plant/stepper.py", "plant/fmu.py", "plant/kernel.py",
-                    "plant/integrate.py"):
+        assert f"{vendor}/mavigc/components/plant/dynamics.py" in vendored
+        for rel in ("stepper.py", "fmu.py", "kernel.py", "integrate.py"):
+            rel = f"mavigc/components/plant/{rel}"
             assert f"{vendor}/{rel}" not in vendored, rel
 
 
@@ -527,7 +528,7 @@ def test_declares_origin_license_and_host_python(fmu):
     assert a["version"] == project["version"] and a["license"] == project["license"] == "MIT"
     assert a["author"] == "the mav-igc developers"
     assert a["copyright"].startswith("Copyright (c) 2026 the mav-igc developers")
-    tool = f"mav-igc {project['version']} (fmikit.build) with pythonfmu 0.7.0"
+    tool = f"mav-igc {project['version']} (mavigc.fmi.build) with pythonfmu 0.7.0"
     assert a["generationTool"] == tool
     assert f"CPython >= {need} with numpy" in a["description"]
     assert f"CPython &gt;= {need} in the host process" in page

@@ -12,7 +12,7 @@ Checked independently of the synthesis code: the delay-augmented loop
     [x_{k+1}; u_k] = [[Ad, Bd], [F C, 0]] [x_k; u_{k-1}]   (and its two-sample version)
 is built here with numpy, from the discrete model stored in the gain file (level operating
 point) and from the plant linearisation (the loop that flies: kinematic guidance, airspeed
-output, `controller.report.gain_model`) at the other trims; eigenvalues by numpy.
+output, `igc.designer.gain_model`) at the other trims; eigenvalues by numpy.
 """
 
 from __future__ import annotations
@@ -22,10 +22,9 @@ import functools
 import numpy as np
 import pytest
 
-from controller.designer import PAPER_TRIM
-from controller.gains import load_gain_file
-from controller.report import gain_model
-from controller.synthesis import SAMPLE_PERIOD, discretize
+from mavigc.components.igc.designer import PAPER_TRIM, gain_model
+from mavigc.components.igc.gains import load_gain_file
+from mavigc.components.igc.synthesis import SAMPLE_PERIOD, discretize
 
 KINDS = {"igc": "igc", "rh": "rollhold"}
 

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from controller import law
-from controller.gains import load_gain_file
-from controller.law import (
+from mavigc.components.igc import law
+from mavigc.components.igc.gains import load_gain_file
+from mavigc.components.igc.law import (
     N_INPUTS,
     LawInput,
     LawState,
@@ -20,7 +20,7 @@ from controller.law import (
     load_law_params,
     scaled_miss_distance,
 )
-from fmikit.errors import InputError
+from mavigc.fmi.errors import InputError
 
 
 def step(t, x, u, params, dt=0.02) -> np.ndarray:
@@ -74,9 +74,9 @@ def test_d_column_commands_pn_steady_turn():
     """The d column is tied to the steady coordinated turn: a constant scaled miss
     distance y_d commands a_c = k1 y_d, k1 = N Va^2 / r0^2 (checked on the linear model at
     the operating point, x1 held; airspeed and altitude unchanged)."""
-    from controller.designer import steady_reference
-    from controller.igc_model import XI, kinematic_guidance, with_airspeed_output
-    from controller.plantmodel import design_model
+    from mavigc.components.igc.designer import steady_reference
+    from mavigc.components.igc.igc_model import XI, kinematic_guidance, with_airspeed_output
+    from mavigc.components.igc.plantmodel import design_model
 
     m = with_airspeed_output(kinematic_guidance(design_model(None, 8.0, 0.0, 0.0), R0, R0))
     keep = [i for i in range(15) if i not in (XI.X1, XI.X2)]

@@ -14,8 +14,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.gains import GainFileError, default_gain_path, load_gain_file
-from controller.law import LawInput, command, initial, load_law_params, output, step
+from mavigc.components.igc.gains import GainFileError, default_gain_path, load_gain_file
+from mavigc.components.igc.law import (
+    LawInput,
+    command,
+    initial,
+    load_law_params,
+    output,
+    step,
+)
 
 PACKAGED = default_gain_path("igc")
 ROLLHOLD = default_gain_path("rollhold")
@@ -42,7 +49,7 @@ def test_packaged_gains_meet_the_closed_loop_targets():
     damping >= 0.4 (paper Table igcclose1: 0.404, 0.429), spiral, altitude and guidance in
     the LHP; disk margins at the plant input +-6 dB/+-35 deg per channel and +-3 dB/+-18 deg
     all at once, delay margin >= 2 samples (issue 10's targets); gamma >= its sweep."""
-    from controller.report import closed_loop_modes_at, margins_report
+    from mavigc.components.igc.report import closed_loop_modes_at, margins_report
 
     g = load_gain_file(PACKAGED)
     assert g.F.shape == (3, 8) and g.doc["outputs"][-1] == "va"
@@ -143,7 +150,7 @@ def test_miss_distance_to_the_right_banks_right(path):
 def test_fmu_class_steps_and_fails_on_bad_gain(tmp_path):
     """IgcControllerSlave: command at do_step(t_k) from the inputs at t_k, held; a bad gain
     file fails initialisation with the file name in the message."""
-    from controller.fmu import IgcControllerSlave
+    from mavigc.components.igc.fmu import IgcControllerSlave
 
     s = IgcControllerSlave(instance_name="c", resources=str(tmp_path), visible=False)
     s.setup_experiment(0.0)
@@ -168,7 +175,7 @@ def test_fmu_runtime_imports_only_numpy():
     """Mission memory target: the FMU class never imports cvxpy or scipy.optimize."""
     code = (
         "import sys\n"
-        "from controller.fmu import IgcControllerSlave\n"
+        "from mavigc.components.igc.fmu import IgcControllerSlave\n"
         "s = IgcControllerSlave(instance_name='c', resources='.', visible=False)\n"
         "s.setup_experiment(0.0); s.enter_initialization_mode(); s.exit_initialization_mode()\n"
         "s.do_step(0.0, 0.02)\n"
@@ -183,7 +190,7 @@ def test_fmu_runtime_imports_only_numpy():
 def test_invalid_mode_is_rejected_not_flown_as_igc():
     """The mode input is 0 (IGC) or 1 (roll-hold); anything else is a wiring error that must
     surface (it used to be flown silently as IGC)."""
-    from controller.law import ModeError
+    from mavigc.components.igc.law import ModeError
 
     params = _params()
     u = np.zeros(len(LawInput))

@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from controller.gains import load_gain_file
-from controller.margins import (
+from mavigc.components.igc.designer import gain_model
+from mavigc.components.igc.gains import load_gain_file
+from mavigc.components.igc.margins import (
     alpha_to_gain_phase,
     disk_margin_mimo,
     disk_margin_siso,
@@ -19,8 +20,7 @@ from controller.margins import (
     input_sensitivity,
     loop_margins,
 )
-from controller.report import gain_model
-from controller.synthesis import SAMPLE_PERIOD, delayed_radius, discretize
+from mavigc.components.igc.synthesis import SAMPLE_PERIOD, delayed_radius, discretize
 
 DT = SAMPLE_PERIOD
 
@@ -98,7 +98,7 @@ def _fd(fun, F, h=1e-7):
 def test_robust_index_gradients_match_finite_differences():
     """Analytic gradients of the pole, margin and static penalties (targets set so that
     every term is active) against central differences."""
-    from controller.robust import (
+    from mavigc.components.igc.robust import (
         MarginCase,
         PoleCase,
         StaticCase,
@@ -106,7 +106,7 @@ def test_robust_index_gradients_match_finite_differences():
         pole_penalty,
         static_penalty,
     )
-    from controller.synthesis import delay_augment
+    from mavigc.components.igc.synthesis import delay_augment
 
     Ad, Bd, C, F, m = _loop()
     F = 0.7 * F

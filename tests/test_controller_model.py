@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.igc_model import (
+from mavigc.components.igc.igc_model import (
     GRAVITY,
     SERVO_2ZWN,
     SERVO_WN2,

@@ -8,12 +8,10 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("plant.linearize")
-
-from controller.designer import PAPER_FD, paper_fd_verdict  # noqa: E402
-from controller.gains import load_gain_file  # noqa: E402
-from controller.plantmodel import design_model  # noqa: E402
-from controller.report import igc_open_loop_modes  # noqa: E402
+from mavigc.components.igc.designer import PAPER_FD, paper_fd_verdict
+from mavigc.components.igc.gains import load_gain_file
+from mavigc.components.igc.plantmodel import design_model
+from mavigc.components.igc.report import igc_open_loop_modes
 
 
 def test_open_loop_igc_modes_beside_the_paper():
@@ -41,8 +39,8 @@ def test_packaged_gain_guidance_loop_stable_at_every_range():
     """Packaged IGC gain on the loop that flies (the kinematic guidance row with the law's
     range scaling, course over ground): stable from 10 m to 3 km, with and without two
     extra samples of delay; the file records PN's k1 = N Va^2 / r0^2 of its d column."""
-    from controller.igc_model import kinematic_guidance, with_airspeed_output
-    from controller.synthesis import delayed_radius
+    from mavigc.components.igc.igc_model import kinematic_guidance, with_airspeed_output
+    from mavigc.components.igc.synthesis import delayed_radius
 
     g = load_gain_file()
     r0 = g.doc["reference_range"]
@@ -58,11 +56,11 @@ def test_kinematic_row_is_the_nonlinear_course_rate():
     """The guidance row's course rate chi' (controller.igc_model.course_rows) against the
     nonlinear equations: finite differences of psi + crab along the state derivative of
     plant.dynamics, for each state and input perturbation."""
-    from controller.igc_model import XI, course_rows, horizontal_crab
-    from controller.plantmodel import trim_and_model
-    from plant.dynamics import airframe_derivatives
-    from plant.params import load_params
-    from plant.state import S
+    from mavigc.components.igc.igc_model import XI, course_rows, horizontal_crab
+    from mavigc.components.igc.plantmodel import trim_and_model
+    from mavigc.components.plant.dynamics import airframe_derivatives
+    from mavigc.components.plant.params import load_params
+    from mavigc.components.plant.state import S
 
     m, t = trim_and_model(None, 8.0, 0.3, 0.0)
     p = load_params()
@@ -94,9 +92,9 @@ def test_side_force_row_at_the_trims_alpha():
     """Theorem-I row (kept for the legacy model): the side force is evaluated at the trim's
     alpha, q and elevator, so its v derivative (through the drag's side component) is the
     plant's own Y_v (issue 10: -0.38 at alpha = 0 instead of -0.72 1/s)."""
-    from controller.igc_model import X9, XI
-    from controller.plantmodel import plant_side_accel, trim_and_model
-    from plant.params import load_params
+    from mavigc.components.igc.igc_model import X9, XI
+    from mavigc.components.igc.plantmodel import plant_side_accel, trim_and_model
+    from mavigc.components.plant.params import load_params
 
     m, t = trim_and_model(None, 8.0, 0.0, 0.0)
     f = plant_side_accel(load_params(), t.thrust, t.elevator)
@@ -115,7 +113,7 @@ def test_side_force_row_at_the_trims_alpha():
 def test_design_cli_quick(tmp_path):
     """`mav-igc design --quick --out FILE` writes a loadable, stable pair that passed its
     screen (linear checks + missions under Gauss-Seidel and Jacobi)."""
-    from mission.designcli import add_arguments_design, run_design
+    from mavigc.mission.designcli import add_arguments_design, run_design
 
     p = argparse.ArgumentParser()
     add_arguments_design(p)

@@ -13,7 +13,7 @@ import functools
 import numpy as np
 from scipy.optimize import least_squares
 
-from controller.igc_model import GRAVITY, TrimPoint
+from mavigc.components.igc.igc_model import GRAVITY, TrimPoint
 
 TARGET = {
     "short_period": (35.6, 0.285),

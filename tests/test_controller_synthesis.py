@@ -10,8 +10,8 @@ import control
 import numpy as np
 import pytest
 
-from controller.igc_model import XI, build_igc_model
-from controller.synthesis import (
+from mavigc.components.igc.igc_model import XI, build_igc_model
+from mavigc.components.igc.synthesis import (
     SAMPLE_PERIOD,
     closed_loop,
     design,
@@ -20,7 +20,7 @@ from controller.synthesis import (
     hinf_norm_discrete,
     plant_closed_loop_discrete,
 )
-from controller.weights import Weights
+from mavigc.components.igc.weights import Weights
 from test_controller_surrogate import surrogate_model
 
 

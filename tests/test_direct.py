@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from master.engine import run_system
-from mission.run import TRIM_HOLD, run_direct
-from mission.scenario import build_system, load_scenario
+from mavigc.cosim.engine import run_system
+from mavigc.mission.run import TRIM_HOLD, run_direct
+from mavigc.mission.scenario import build_system, load_scenario
 
 pytestmark = pytest.mark.integration
 
@@ -121,7 +121,7 @@ def test_direct_equals_fmu_master_closed_loop(tmp_path, built_fmus):
     fmu = _fmu_run(path)
     direct = run_direct(path)
     _compare(fmu, direct)
-    from mission.results import summarize
+    from mavigc.mission.results import summarize
 
     ref = summarize(fmu, direct.scenario.name, direct.scenario.waypoints)
     for key in ("status", "reason", "waypoints", "metrics"):

@@ -142,7 +142,7 @@ def test_fmpy_validate(built_fmus, name):
 
 
 def test_environment_fmu_equals_stepper_and_restores_its_sequence(env_fmu):
-    from environment.stepper import STEPPER
+    from mavigc.components.environment.stepper import STEPPER
 
     params = {"w20": 7.7, "seed": 42, "mean_wind_north": -1.0, "turbulence_axis": 2.5,
               "gusts": "0.6,1.0,0.0,2.0,-1.0"}
@@ -158,7 +158,7 @@ def test_environment_fmu_equals_stepper_and_restores_its_sequence(env_fmu):
 
 
 def test_sensors_fmu_equals_stepper_and_restores_its_sequence(sensors_fmu):
-    from sensors.stepper import STEPPER
+    from mavigc.components.sensors.stepper import STEPPER
 
     params = {"seed": 7}  # the typical errors, 0.12 s GPS latency
     steps = [0.02] * 160

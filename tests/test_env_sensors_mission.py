@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from environment.params import W20_PRESETS
-from mission.cli import main
-from mission.roles import DEFAULT_CONNECTIONS, default_connections, default_order
-from mission.run import run_direct
-from mission.scenario import load_scenario
+from mavigc.components.environment.params import W20_PRESETS
+from mavigc.mission.cli import main
+from mavigc.mission.roles import DEFAULT_CONNECTIONS, default_connections, default_order
+from mavigc.mission.run import run_direct
+from mavigc.mission.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -149,8 +149,8 @@ def test_sensor_errors_change_the_flight_and_the_seed_selects_them(tmp_path):
 
 @pytest.mark.integration
 def test_fmu_engine_equals_in_process_loop_on_a_turbulent_mission(built_fmus, tmp_path):
-    from mission.roles import ROLES
-    from mission.run import run_scenario
+    from mavigc.mission.roles import ROLES
+    from mavigc.mission.run import run_scenario
 
     fmus = {role: built_fmus(spec.fmu_name) for role, spec in ROLES.items()}  # all five
     text = (SCENARIOS / "straight_crosswind.toml").read_text()

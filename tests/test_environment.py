@@ -17,8 +17,7 @@ import os
 import numpy as np
 import pytest
 
-from environment import noise
-from environment.dryden import (
+from mavigc.components.environment.dryden import (
     FOOT,
     Intensity,
     discretize,
@@ -26,11 +25,12 @@ from environment.dryden import (
     mil_low_altitude,
     stationary_covariance,
 )
-from environment.interface import DECLARATION
-from environment.params import W20_PRESETS
-from environment.report import turbulence_statistics
-from environment.stepper import STEPPER, parse_gusts
-from fmikit.component import ParameterError
+from mavigc.components.environment.interface import DECLARATION
+from mavigc.components.environment.params import W20_PRESETS
+from mavigc.components.environment.report import turbulence_statistics
+from mavigc.components.environment.stepper import STEPPER, parse_gusts
+from mavigc.fmi import noise
+from mavigc.fmi.component import ParameterError
 
 
 def slow(f):
@@ -107,7 +107,7 @@ def test_draws_are_a_pure_function_of_seed_stream_and_index():
 def test_known_answers_pin_the_sequence_definition():
     # Philox4x64-10 key (1, domain), counter (0, block, stream, 0), AS 241: recorded from
     # this implementation; a change of numpy's Philox or of BLOCK would show here.
-    from environment.stepper import DOMAIN
+    from mavigc.components.environment.stepper import DOMAIN
 
     g = noise.CounterNormal(1, DOMAIN)
     got = [g.z(0, 0), g.z(0, 1), g.z(7, 1023), g.z(3, 1024)]
@@ -339,7 +339,7 @@ def test_bad_parameters_name_the_parameter(given, match):
 
 
 def test_gust_text_round_trip():
-    from environment.stepper import format_gusts
+    from mavigc.components.environment.stepper import format_gusts
 
     g = parse_gusts("0.1,2,3,4,5;6,7,8,9,10;")
     assert parse_gusts(format_gusts(g)) == g and len(g) == 2

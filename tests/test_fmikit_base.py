@@ -9,8 +9,8 @@ import json
 import pytest
 from pythonfmu.enums import Fmi2Status
 
-from fmikit.base import FmuCallError, MavFmuBase, SampleClock
-from fmikit.errors import FmuDefinitionError, FmuStateError, InputError
+from mavigc.fmi.base import FmuCallError, MavFmuBase, SampleClock
+from mavigc.fmi.errors import FmuDefinitionError, FmuStateError, InputError
 
 
 class Counter(MavFmuBase):
@@ -205,7 +205,7 @@ class Early(MavFmuBase):
         self.exits = 0
 
     def exit_initialization(self):
-        from fmikit.errors import InputError
+        from mavigc.fmi.errors import InputError
         self.exits += 1
         if self.gain < 0:
             raise InputError(f"parameter 'gain' must be >= 0, got {self.gain}")
@@ -362,7 +362,7 @@ def test_fatal_keeps_what_pythonfmu_releases_alive():
     """pythonfmu 0.7.0 drops one reference to the instance, its class and its log queue per
     exception and one more at fmi2FreeInstance/fmi2Reset (measured: a later call then
     crashed, exit 139). Each raise pins one of each, the first raise one more."""
-    from fmikit import base
+    from mavigc.fmi import base
 
     class Pinned(Counter):
         pass

@@ -5,36 +5,38 @@ Reference: docs/develop.md (only `from pkg.x import y` is allowed between packag
 
 import pytest
 
-from fmikit import build
-from fmikit.build import FmuSpec, build_fmu, check_vendored_imports, rewrite_imports
-from fmikit.buildall import SPECS, add_arguments_build, build_all
-from fmikit.errors import FmuBuildError, InputError, VendoringError
 from fmikit_toys.specs import CLASH_A, CLASH_B, TOYLAG
+from mavigc.fmi import build
+from mavigc.fmi.build import FmuSpec, build_fmu, check_vendored_imports, rewrite_imports
+from mavigc.fmi.errors import FmuBuildError, InputError, VendoringError
+from mavigc.mission.buildcli import SPECS, add_arguments_build, build_all
 
 
 def test_rewrite_imports_only_touches_project_from_imports():
-    text = ("from plant.state import S\n"
-            "    from fmikit.base import MavFmuBase  # lazy\n"
-            "from plant import dynamics\n"
-            "from plantx.y import z\n"
+    text = ("from mavigc.components.plant.state import S\n"
+            "    from mavigc.fmi.base import MavFmuBase  # lazy\n"
+            "from mavigc.components.plant import dynamics\n"
+            "from mavigcx.y import z\n"
             "import numpy as np\n"
-            "from supervisor.a import b\n")
-    out = rewrite_imports(text, ["plant", "fmikit"], "mavigc_v_00000000")
+            "from toy.a import b\n")
+    out = rewrite_imports(text, ["mavigc.components.plant", "mavigc.fmi"], "mavigc_v_00000000")
     assert out.splitlines() == [
-        "from mavigc_v_00000000.plant.state import S",
-        "    from mavigc_v_00000000.fmikit.base import MavFmuBase  # lazy",
-        "from mavigc_v_00000000.plant import dynamics",
-        "from plantx.y import z",
+        "from mavigc_v_00000000.mavigc.components.plant.state import S",
+        "    from mavigc_v_00000000.mavigc.fmi.base import MavFmuBase  # lazy",
+        "from mavigc_v_00000000.mavigc.components.plant import dynamics",
+        "from mavigcx.y import z",
         "import numpy as np",
-        "from supervisor.a import b",  # not vendored here: left for the check to report
+        "from toy.a import b",  # not vendored here: left for the check to report
     ]
 
 
 @pytest.mark.parametrize("line, what", [
-    ("import plant.state\n", "bare import of 'plant.state'"),
-    ("import fmikit.base as fb\n", "bare import of 'fmikit.base'"),
-    ("from supervisor.algorithm import step\n", "bare import of 'supervisor.algorithm'"),
-    ("x = importlib.resources.files('plant')\n", "literal 'plant'"),
+    ("import mavigc.components.plant.state\n", "bare import of 'mavigc.components.plant.state'"),
+    ("import mavigc.fmi.base as fb\n", "bare import of 'mavigc.fmi.base'"),
+    ("from mavigc.components.supervisor.algorithm import step\n",
+     "bare import of 'mavigc.components.supervisor.algorithm'"),
+    ("x = importlib.resources.files('mavigc.components.plant')\n",
+     "literal 'mavigc.components.plant'"),
     ("from ... import far\n", "relative import escapes"),
 ])
 def test_check_vendored_imports_reports_file_line_and_form(tmp_path, line, what):
@@ -48,17 +50,19 @@ def test_check_vendored_imports_reports_file_line_and_form(tmp_path, line, what)
 def test_check_vendored_imports_accepts_rewritten_tree(tmp_path):
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "mod.py").write_text(
-        "from mavigc_v_00000000.plant.state import S\nfrom . import sibling\n")
+        "from mavigc_v_00000000.mavigc.components.plant.state import S\n"
+        "from . import sibling\n")
     check_vendored_imports(tmp_path, "mavigc_v_00000000")
 
 
 def test_build_refuses_a_bare_project_import(tmp_path):
     (tmp_path / "badpkg").mkdir()
     (tmp_path / "badpkg" / "__init__.py").write_text("")
-    (tmp_path / "badpkg" / "fmu.py").write_text("import fmikit.base as base\n")
-    spec = FmuSpec("Bad", "badpkg.fmu:BadSlave", ("badpkg", "fmikit"),
+    (tmp_path / "badpkg" / "fmu.py").write_text("import mavigc.fmi.base as base\n")
+    spec = FmuSpec("Bad", "badpkg.fmu:BadSlave", ("badpkg", "mavigc.fmi"),
                    source_roots=(tmp_path, build.SRC))
-    with pytest.raises(VendoringError, match="badpkg/fmu.py:1: bare import of 'fmikit.base'"):
+    with pytest.raises(VendoringError,
+                       match="badpkg/fmu.py:1: bare import of 'mavigc.fmi.base'"):
         build_fmu(spec, tmp_path / "out")
 
 
@@ -78,7 +82,7 @@ def test_spec_checks():
     with pytest.raises(FmuBuildError, match="package.module:Class"):
         FmuSpec("X", "plant.fmu", ("plant",))
     with pytest.raises(FmuBuildError, match="not in packages"):
-        FmuSpec("X", "plant.fmu:S", ("fmikit",))
+        FmuSpec("X", "mavigc.components.plant.fmu:S", ("mavigc.fmi",))
     with pytest.raises(FmuBuildError, match="not found"):
         build._collect(FmuSpec("X", "ghost.fmu:S", ("ghost",)))
 
@@ -91,7 +95,7 @@ def test_vendor_name_changes_with_content_and_differs_per_fmu(tmp_path):
              for s in (TOYLAG, CLASH_A, CLASH_B)}
     assert len(names) == 3 and all(n.startswith("mavigc_") for n in names)
     files = build._collect(TOYLAG)
-    assert "toylag/data/lag.toml" in files and "fmikit/base.py" in files
+    assert "toylag/data/lag.toml" in files and "mavigc/fmi/base.py" in files
     assert build._digest(TOYLAG, files) == build._digest(TOYLAG, build._collect(TOYLAG))
     # one changed byte in one vendored file changes the digest (same spec name)
     toys = TOYLAG.source_roots[0]
@@ -108,8 +112,10 @@ def test_registry_and_cli_arguments():
 
     assert set(SPECS) == {"MavPlant", "IgcController", "WaypointSupervisor", "MavEnvironment",
                           "MavSensors"}
-    assert SPECS["IgcController"].packages == ("controller", "plant", "fmikit")
-    assert SPECS["MavSensors"].packages == ("sensors", "environment", "plant", "fmikit")
+    c = "mavigc.components."
+    assert SPECS["IgcController"].packages == (c + "igc", c + "plant", "mavigc.fmi")
+    assert SPECS["MavSensors"].packages == (c + "sensors", c + "environment", c + "plant",
+                                            "mavigc.fmi")
     parser = argparse.ArgumentParser()
     add_arguments_build(parser)
     args = parser.parse_args(["--only", "MavPlant", "WaypointSupervisor"])
@@ -129,14 +135,14 @@ def _tree(root, files):
 def test_import_closure_follows_only_what_is_imported(tmp_path):
     """By AST: absolute, relative, `from pkg import submodule`, imports inside functions;
     parent packages included; modules nobody imports left out; others are external."""
-    from fmikit.build import import_closure, tree_locator
+    from mavigc.fmi.build import import_closure, tree_locator
 
     _tree(tmp_path, {
         "app/__init__.py": "",
         "app/main.py": ("import math\nimport numpy as np\nfrom app.core import f\n"
                         "from app import helpers\nfrom . import rel\n"
                         "def g():\n    from app.lazy.deep import h\n"),
-        "app/core.py": "from fmikit.errors import InputError\nX = 1\n",
+        "app/core.py": "from mavigc.fmi.errors import InputError\nX = 1\n",
         "app/helpers.py": "",
         "app/rel.py": "from .core import X\n",
         "app/lazy/__init__.py": "",
@@ -144,11 +150,12 @@ def test_import_closure_follows_only_what_is_imported(tmp_path):
         "app/unused.py": "import scipy\n",
     })
     closure = import_closure(["app.main"], tree_locator([tmp_path, build.SRC]),
-                             {"app", "fmikit"}.__contains__)
+                             {"app", "mavigc"}.__contains__)
     assert set(closure.modules) == {"app", "app.main", "app.core", "app.helpers", "app.rel",
-                                    "app.lazy", "app.lazy.deep", "fmikit", "fmikit.errors"}
+                                    "app.lazy", "app.lazy.deep", "mavigc", "mavigc.fmi",
+                                    "mavigc.fmi.errors"}
     assert closure.modules["app.lazy"] == "app/lazy/__init__.py"
-    assert closure.external == {"math", "numpy"}  # fmikit/errors.py imports nothing
+    assert closure.external == {"math", "numpy"}  # mavigc/fmi/errors.py imports nothing
     assert closure.missing == {}
     assert closure.importers["app.lazy.deep"] == "app/main.py:7"
 
@@ -156,23 +163,24 @@ def test_import_closure_follows_only_what_is_imported(tmp_path):
 def test_collect_ships_the_closure_and_names_what_cannot_ship(tmp_path):
     _tree(tmp_path, {
         "toy/__init__.py": "",
-        "toy/fmu.py": "from toy.model import f\nfrom fmikit.base import MavFmuBase\n",
+        "toy/fmu.py": "from toy.model import f\nfrom mavigc.fmi.base import MavFmuBase\n",
         "toy/model.py": "",
         "toy/cli.py": "import argparse\n",
         "toy/data/x.toml": "a = 1\n",
     })
-    spec = FmuSpec("Toy", "toy.fmu:S", ("toy", "fmikit"), data=("toy/data/*.toml",),
+    spec = FmuSpec("Toy", "toy.fmu:S", ("toy", "mavigc.fmi"), data=("toy/data/*.toml",),
                    exclude=("*/cli.py",), source_roots=(tmp_path, build.SRC))
     assert list(build._collect(spec)) == [
-        "fmikit/__init__.py", "fmikit/base.py", "fmikit/component.py", "fmikit/errors.py",
-        "toy/__init__.py",
+        "mavigc/__init__.py", "mavigc/fmi/__init__.py", "mavigc/fmi/base.py",
+        "mavigc/fmi/component.py", "mavigc/fmi/errors.py", "toy/__init__.py",
         "toy/data/x.toml", "toy/fmu.py", "toy/model.py"]
-    (tmp_path / "toy/model.py").write_text("from plant.state import S\nfrom toy.ghost import g\n")
+    (tmp_path / "toy/model.py").write_text("from mavigc.components.plant.state import S\n"
+                                           "from toy.ghost import g\n")
     with pytest.raises(FmuBuildError) as info:
         build._collect(spec)
     assert "toy/model.py:2: imports 'toy.ghost', which does not exist" in str(info.value)
-    assert ("toy/model.py:1: imports 'plant.state', but package 'plant' is not in the "
-            "spec's packages") in str(info.value)
+    assert ("toy/model.py:1: imports 'mavigc.components.plant.state', but package "
+            "'mavigc.components.plant' is not in the spec's packages") in str(info.value)
     (tmp_path / "toy/model.py").write_text("from toy import cli\n")
     with pytest.raises(FmuBuildError, match=r"excludes as host-only:\n  toy/cli.py "
                                             r"\(imported at toy/model.py:1\)"):
@@ -189,6 +197,6 @@ def test_project_metadata_comes_from_pyproject_and_license():
     assert meta.python == (3, 11)  # requires-python; tomllib is used at run time
     assert meta.author == "the mav-igc developers"
     assert meta.copyright.startswith("Copyright (c) 2026")
-    assert meta.generation_tool.startswith(f"mav-igc {project['version']} (fmikit.build) with "
+    assert meta.generation_tool.startswith(f"mav-igc {project['version']} (mavigc.fmi.build) with "
                                            "pythonfmu 0.7.0")
     assert "CPython >= 3.11 with numpy" in meta.host_requirements(["numpy"])

@@ -11,10 +11,10 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from fmikit.buildall import SPECS
-from fmikit.errors import FmuBuildError
 from fmikit_toys.host import hosted
 from fmikit_toys.specs import CLASH_A, CLASH_B, GUARDTOY, TOYLAG
+from mavigc.fmi.errors import FmuBuildError
+from mavigc.mission.buildcli import SPECS
 
 pytestmark = pytest.mark.integration
 

@@ -41,7 +41,7 @@ import pytest
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 SCENARIO = REPO / "scenarios" / "straight.toml"
-CONTROLLER_SRC = REPO / "src" / "controller" / "fmu.py"
+CONTROLLER_SRC = REPO / "src" / "mavigc" / "components" / "igc" / "fmu.py"
 NS = 1_000_000_000
 
 pytestmark = pytest.mark.integration
@@ -164,9 +164,9 @@ def outputs_of(path: Path) -> list[tuple[str, str]]:
 
 def our_master(components, connections, order, duration):
     """Run our master (master.engine.run_system) on a hand-made System."""
-    from master.engine import run_system
-    from master.result import RunOptions
-    from master.system import Component, Connection, System
+    from mavigc.cosim.engine import run_system
+    from mavigc.cosim.result import RunOptions
+    from mavigc.cosim.system import Component, Connection, System
 
     system = System(components=tuple(Component(r, p, s, st) for r, p, s, st in components),
                     connections=tuple(Connection(*c) for c in connections), order=order)
@@ -323,7 +323,7 @@ def reference_loop(fmus, starts, connections, order, n, scheme, dt):
 # ----------------------------------------------------------------- 3. the mission
 def _scenario_system(built_fmus, tmp_path):
     """The straight scenario with the FMUs of this session's build."""
-    from mission.scenario import build_system, load_scenario
+    from mavigc.mission.scenario import build_system, load_scenario
 
     text = SCENARIO.read_text()
     from native_support import mission_fmus
@@ -342,7 +342,7 @@ def test_straight_mission_libcosim_vs_our_master(built_fmus, libcosim, tmp_path)
     """The straight-line mission's three FMUs under libcosim, same step and connections."""
     if not CONTROLLER_SRC.is_file():
         pytest.skip("controller FMU not built yet")
-    from master.engine import run_system
+    from mavigc.cosim.engine import run_system
 
     scenario, system, options, fmus = _scenario_system(built_fmus, tmp_path)
     ours = run_system(system, options)
@@ -400,7 +400,7 @@ def test_export_ssp_runs_in_libcosim_with_parameters_applied(built_fmus, libcosi
         pytest.skip("controller FMU not built yet")
     from fmpy.ssp.ssd import read_ssd
 
-    from mission.cli import main
+    from mavigc.mission.cli import main
 
     scenario, system, _options, fmus = _scenario_system(built_fmus, tmp_path)
     ssp = tmp_path / "straight.ssp"
@@ -438,7 +438,7 @@ def test_export_ssp_runs_in_libcosim_with_parameters_applied(built_fmus, libcosi
 
 
 def test_export_ssp_bad_input_exits_2(tmp_path, capsys):
-    from mission.cli import main
+    from mavigc.mission.cli import main
 
     assert main(["export-ssp", str(tmp_path / "missing.toml"), "--out",
                  str(tmp_path / "x.ssp")]) == 2
@@ -459,8 +459,8 @@ def test_ssp_rates_annotation_format(built_fmus, tmp_path):
         pytest.skip("controller FMU not built yet")
     import xml.etree.ElementTree as ET
 
-    from mission.ssp import NS as SSPNS
-    from mission.ssp import RATES_ANNOTATION, export_ssp
+    from mavigc.mission.ssp import NS as SSPNS
+    from mavigc.mission.ssp import RATES_ANNOTATION, export_ssp
 
     scenario, system, _o, _f = _scenario_system(built_fmus, tmp_path)
     ssp = export_ssp(scenario.path, tmp_path / "r.ssp")

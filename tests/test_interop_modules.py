@@ -3,7 +3,7 @@
 All pythonfmu FMUs in a process share one interpreter, so a module name seen first wins
 for everybody (two FMUs that each ship `plant/` would silently share the first one's).
 fmikit's builder vendors every FMU's packages under a name unique per FMU and per build
-(src/fmikit/README.md). This test loads, in one fresh interpreter, the plant, the
+(src/mavigc/fmi/README.md). This test loads, in one fresh interpreter, the plant, the
 supervisor and two builds of the controller that differ only in their built-in gain
 (the second build's `igc_gain.json` has F scaled), in both load orders, steps them
 interleaved, and checks that each produces exactly the samples it produces alone in its
@@ -32,11 +32,13 @@ pytestmark = pytest.mark.integration
 def _scaled_gain_tree(root: Path) -> tuple[Path, float]:
     """A copy of the controller's sources with F scaled in the built-in gain file its FMU
     loads (`controller.law.load_law_params`)."""
-    from controller.gains import default_gain_path, load_gain_file
+    from mavigc.components.igc.gains import default_gain_path, load_gain_file
 
-    for pkg in ("controller", "plant", "fmikit"):
+    for pkg in ("mavigc/components/igc", "mavigc/components/plant", "mavigc/fmi"):
         shutil.copytree(SRC / pkg, root / pkg, ignore=shutil.ignore_patterns("__pycache__"))
-    gain = root / "controller" / "data" / default_gain_path("igc").name
+    for init in ("mavigc/__init__.py", "mavigc/components/__init__.py"):
+        shutil.copy(SRC / init, root / init)
+    gain = root / "mavigc/components/igc" / "data" / default_gain_path("igc").name
     doc = json.loads(gain.read_text())
     original = [row[:] for row in doc["F"]]
     for scale in GAIN_SCALES:
@@ -58,7 +60,7 @@ def _vendor(fmu: Path) -> str:
 def test_plant_supervisor_and_two_controller_builds_in_one_process(built_fmus, tmp_path):
     if not SLAVE_MODULE["IgcController"].is_file():
         pytest.skip("controller FMU not built yet")
-    from fmikit.buildall import SPECS
+    from mavigc.mission.buildcli import SPECS
 
     tree, scale = _scaled_gain_tree(tmp_path / "src_b")
     spec_b = dataclasses.replace(SPECS["IgcController"], source_roots=(tree,))

@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from master.engine import run_system
-from master.errors import ConnectionCheckError
-from master.result import RunOptions, Threshold
-from master.system import Component, Connection, System, read_interface
-from mission.errors import InterfaceMismatchError
-from mission.results import summarize, write_results
-from mission.roles import ROLES, Expected, RoleSpec, check_role, interface_diff
+from mavigc.cosim.engine import run_system
+from mavigc.cosim.errors import ConnectionCheckError
+from mavigc.cosim.result import RunOptions, Threshold
+from mavigc.cosim.system import Component, Connection, System, read_interface
+from mavigc.mission.errors import InterfaceMismatchError
+from mavigc.mission.results import summarize, write_results
+from mavigc.mission.roles import ROLES, Expected, RoleSpec, check_role, interface_diff
 
 pytestmark = pytest.mark.integration
 
@@ -158,12 +158,16 @@ def test_bad_start_value_name_is_refused(toys):
 
 
 def test_interface_diff_on_a_swap(toys):
+    """The role contract (mission.roles): the required outputs must be there, a namesake
+    of the role's variables must have its causality and type; one line per difference."""
     spec = RoleSpec("plant", "ToyIntegrator", {"u": Expected("Real", "input", "m/s"),
-                                               "x": Expected("Real", "output", "m")}, 0.5)
+                                               "x": Expected("Real", "output", "m")}, 0.5,
+                    required=("x",))
     assert interface_diff(read_interface(toys["ToyIntegrator"], validate=False), spec) == []
     diff = interface_diff(read_interface(toys["ToyController"], validate=False), spec)
-    assert diff == ["~ u: expected input Real [m/s], got output Real [m/s] (causality differ)",
-                    "- x: missing (role 'plant' expects output Real [m])"]
+    assert sorted(diff) == ["- x: missing (role 'plant' must publish it: output Real [m])",
+                            "~ u: expected input Real [m/s], got output Real [m/s] "
+                            "(causality differ)"]
     counter = read_interface(toys["ToyCounter"], validate=False)
     assert not any(line.startswith("~ step") for line in interface_diff(counter, spec))
     # a step other than the DefaultExperiment's is refused only for a fixed-step FMU
@@ -174,5 +178,7 @@ def test_interface_diff_on_a_swap(toys):
             "(DefaultExperiment stepSize)") in diff
     with pytest.raises(InterfaceMismatchError) as exc:
         check_role(read_interface(toys["ToyCounter"], validate=False), ROLES["plant"])
-    assert "- elevator_cmd: missing (role 'plant' expects input Real [rad])" in exc.value.diff
-    assert "does not fit role 'plant'" in str(exc.value) and "\n" not in str(exc.value)
+    assert "- h: missing (role 'plant' must publish it: output Real [m])" in exc.value.diff
+    lines = str(exc.value).splitlines()
+    assert "does not fit role 'plant'" in lines[0]
+    assert [ln.strip() for ln in lines[1:]] == exc.value.diff  # one difference per line

@@ -12,7 +12,7 @@ import json
 
 import pytest
 
-from mission.cli import main
+from mavigc.mission.cli import main
 
 pytestmark = pytest.mark.integration
 
@@ -106,11 +106,11 @@ def test_a_failed_run_says_its_reason_once_without_logger_prefixes(tmp_path, sta
 
     path = _scenario(tmp_path, standins)
     path.write_text(path.read_text().replace("init_h = 20.0", "init_h = 0.0"))
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "run", str(path), "--out",
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "run", str(path), "--out",
                         str(tmp_path / "res"), "--no-plots"], capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 1, p.stderr
     both = p.stdout + p.stderr
     assert both.count("ground contact") == 1, both
     assert p.stdout.startswith("standin: FAILED - ground contact (h <= 0 m) at t = 0 s")
-    assert "INFO " not in both and "WARNING " not in both and "master.engine" not in both
+    assert "INFO " not in both and "WARNING " not in both and "mavigc.cosim.engine" not in both

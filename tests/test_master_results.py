@@ -9,9 +9,9 @@ import json
 import numpy as np
 import pytest
 
-from master.result import RunResult
-from mission.plots import PlotContext
-from mission.results import summarize, write_results
+from mavigc.cosim.result import RunResult
+from mavigc.mission.plots import PlotContext
+from mavigc.mission.results import summarize, write_results
 
 WAYPOINTS = [(0.0, 40.0), (0.0, 80.0), (0.0, 120.0)]
 SCHEMA_TOP = {"scenario", "status", "reason", "sim_time_s", "wall_time_s", "waypoints",
@@ -107,7 +107,7 @@ def test_results_are_written_atomically_over_an_old_result(tmp_path):
 
 def test_a_folder_with_other_files_is_never_replaced(tmp_path):
     """--out pointing at a user's folder must not delete its files (one-line error instead)."""
-    from fmikit.errors import OutputPathError
+    from mavigc.fmi.errors import OutputPathError
 
     out = tmp_path / "mine"
     out.mkdir()

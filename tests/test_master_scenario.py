@@ -12,8 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from mission.cli import main
-from mission.scenario import load_scenario, waypoints_to_string
+from mavigc.components.supervisor.scenario import waypoints_to_string
+from mavigc.mission.cli import main
+from mavigc.mission.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 

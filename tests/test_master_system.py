@@ -6,8 +6,8 @@ accumulated time (0.1 added ten times is 0.9999999999999999, an identity of IEEE
 
 import pytest
 
-from master.errors import ConnectionCheckError, SystemError_
-from master.system import Component, Connection, System, seconds_to_ns
+from mavigc.cosim.errors import ConnectionCheckError, SystemError_
+from mavigc.cosim.system import Component, Connection, System, seconds_to_ns
 
 
 def _sys(steps, order=None):

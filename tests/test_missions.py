@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.cli import main
-from mission.reproduction import load_run
+from mavigc.mission.cli import main
+from mavigc.mission.reproduction import load_run
 
 pytestmark = pytest.mark.integration
 
@@ -59,7 +59,7 @@ def test_controller_swapped_for_a_second_build_with_other_gains(fmus, built_fmus
     accepted (same interface), the other gains are really used, and the line is still flown."""
     import dataclasses
 
-    from fmikit.buildall import SPECS
+    from mavigc.mission.buildcli import SPECS
     from test_interop_modules import _scaled_gain_tree
 
     tree, scale = _scaled_gain_tree(tmp_path / "src_b")
@@ -89,7 +89,7 @@ def test_parameter_rejected_at_initialization_is_bad_input(fmus, tmp_path):
     scen = _scenario_with(tmp_path, "straight", fmus)
     scen.write_text(scen.read_text().replace('reach_check = "any"', 'reach_check = "all"'))
     out = tmp_path / "out"
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "run", str(scen), "--out",
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "run", str(scen), "--out",
                         str(out), "--quiet"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, p.stderr
     errors = [ln for ln in p.stderr.splitlines() if "error" in ln.lower()]

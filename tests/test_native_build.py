@@ -21,7 +21,7 @@ def test_build_fmus_native_builds_the_native_fmus(tmp_path):
     proc = subprocess.run([sys.executable, str(REPO / "build_fmus.py"), "--native", "--out",
                            str(out)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    from native import SPECS
+    from mavigc.mission.buildcli import NATIVE as SPECS
 
     built = sorted(p.name for p in out.glob("*.fmu"))
     assert built == sorted(f"{n}.fmu" for n in SPECS)
@@ -32,8 +32,8 @@ def test_build_fmus_native_builds_the_native_fmus(tmp_path):
 
 
 def test_native_default_folder_and_refused_names(tmp_path, monkeypatch, capsys):
-    from fmikit.buildall import NATIVE_OUT, add_arguments_build, run_build
-    from fmikit.errors import InputError
+    from mavigc.fmi.errors import InputError
+    from mavigc.mission.buildcli import NATIVE_OUT, add_arguments_build, run_build
 
     parser = argparse.ArgumentParser()
     add_arguments_build(parser)

@@ -18,7 +18,7 @@ pytestmark = pytest.mark.integration
 
 
 def _native_names():
-    from native import SPECS
+    from mavigc.mission.buildcli import NATIVE as SPECS
 
     return list(SPECS)
 

@@ -38,8 +38,8 @@ def _python_trajectory(steps: int, drive: dict, dt: float = tc.STEP, start=None,
                        states: list | None = None) -> list[list[float]]:
     """controller.stepper.STEPPER driven like test_conformance.trajectory drives an FMU
     (parameters `start`); the law's state after each step appended to `states`."""
-    from controller.interface import DECLARATION as d
-    from controller.stepper import STEPPER
+    from mavigc.components.igc.interface import DECLARATION as d
+    from mavigc.components.igc.stepper import STEPPER
 
     def inputs(t):
         u = d.start_values("input")
@@ -92,7 +92,7 @@ def test_stateful_law_is_the_python_law_and_the_pythonfmus_bit_for_bit(
         ctl, built_fmus, case, monkeypatch):
     """Every input and option of the stateful law (controller.law.step): bit for bit the
     Python stepper and the pythonfmu controller."""
-    from controller.law import LawState as S
+    from mavigc.components.igc.law import LawState as S
 
     drive, start, dt = LAW_CASES[case]
     steps = 500 if dt == tc.STEP else 250
@@ -121,7 +121,7 @@ def test_stateful_law_is_the_python_law_and_the_pythonfmus_bit_for_bit(
                                    {"transfer_time": -0.5}, {"climb_rate_max": -0.0}],
                          ids=lambda s: repr(s)[:40])
 def test_law_options_are_checked_with_pythons_messages(ctl, start):
-    from controller.stepper import STEPPER
+    from mavigc.components.igc.stepper import STEPPER
 
     try:
         STEPPER.configure(STEPPER.parameter_values(start))
@@ -183,7 +183,7 @@ def test_missions_all_native(built_fmus, scenario):
     """All three native FMUs through our master, on the paper's missions and the mission
     suite (scenarios/suite): bit for bit the in-process loop (mission.run.run_direct, the
     Python steppers: the same arithmetic) and the three pythonfmu FMUs, every signal."""
-    from mission.run import run_direct
+    from mavigc.mission.run import run_direct
 
     path = REPO / "scenarios" / f"{scenario}.toml"
     nat = mission_fmus(native_fmu)

@@ -10,7 +10,7 @@ from dataclasses import replace
 
 import pytest
 
-from native.cgen import (
+from mavigc.fmi.native.cgen import (
     TraceError,
     c_double,
     c_string,
@@ -101,22 +101,22 @@ def test_expand_starred_returns_keeps_the_meaning():
 
 
 def test_air_data_translates_and_reuses_the_kernels_callees():
-    from native.plant import _air_data_c
-    from plant import dynamics, kernel
+    from mavigc.components.plant import dynamics, kernel
+    from mavigc.components.plant.native import _air_data_c
 
     text, _, _ = kernel.c_source()
     c = _air_data_c(text)
     assert c.startswith("static void f_air_data(") and "f_air_angles(" in c
     assert "static void f_air_angles(" not in c  # defined once, by the kernel
-    assert translate_functions("def h(k, x):\n    return x * 2.0\n", ["h"],
+    assert translate_functions(kernel.translate, "def h(k, x):\n    return x * 2.0\n", ["h"],
                                kernel.constant_names(), vars(dynamics), "t.py") \
         .startswith("static double f_h(")
 
 
 def test_plant_contract_stops_a_build_when_the_declaration_changes(monkeypatch):
-    from fmikit.component import real
-    from native import plant as native_plant
-    from plant import interface
+    from mavigc.components.plant import interface
+    from mavigc.components.plant import native as native_plant
+    from mavigc.fmi.component import real
 
     native_plant.check_contract()  # the current plant is what the C reads
     d = interface.DECLARATION
@@ -127,9 +127,9 @@ def test_plant_contract_stops_a_build_when_the_declaration_changes(monkeypatch):
 
 
 def test_supervisor_and_controller_contracts(monkeypatch):
-    from native import controller as native_ctl
-    from native import supervisor as native_sup
-    from supervisor import algorithm
+    from mavigc.components.igc import native as native_ctl
+    from mavigc.components.supervisor import algorithm
+    from mavigc.components.supervisor import native as native_sup
 
     native_ctl.check_contract()
     native_sup.check_contract()
@@ -143,7 +143,7 @@ def test_supervisor_and_controller_contracts(monkeypatch):
 
 
 def test_physical_checks_are_read_from_plant_params():
-    from native.plant import _physical_checks
+    from mavigc.components.plant.native import _physical_checks
 
     positive, limits = _physical_checks()
     assert "mass" in positive and "s_zz" in positive and len(positive) == 11
@@ -152,10 +152,10 @@ def test_physical_checks_are_read_from_plant_params():
 
 
 def test_vars_header_lists_every_variable_with_its_rules():
-    from native.modeldesc import fmi_variables, vars_header
-    from plant.interface import DECLARATION
+    from mavigc.components.plant.interface import DECLARATION
+    from mavigc.fmi.native.modeldesc import fmi_variables, vars_header
 
-    h = vars_header(DECLARATION, "guid-x", None, "plant.interface:DECLARATION")
+    h = vars_header(DECLARATION, "guid-x", None, "mavigc.components.plant.interface:DECLARATION")
     fv = fmi_variables(DECLARATION)
     assert f"#define MAV_N_VARS {len(fv)}" in h and '#define MAV_GUID "guid-x"' in h
     north = next(f for f in fv if f.var.name == "north")

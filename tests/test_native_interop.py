@@ -50,7 +50,7 @@ def _plant_system(plant: Path):
     state, the GPS and the saturation timers all move)."""
     import tomllib
 
-    from master.system import Component, System
+    from mavigc.cosim.system import Component, System
 
     doc = tomllib.loads((REPO / "scenarios" / "rectangle.toml").read_text())
     params = dict(doc["plant"]["parameters"], elevator_cmd=-0.31, rudder_cmd=0.45,
@@ -65,8 +65,8 @@ def _run_host(exe: Path, system_file: Path, valgrind: list[str] | None = None,
 
 
 def test_c_host_flies_the_native_plant_without_python_like_our_master(host, tmp_path):
-    from master.engine import run_system
-    from master.result import RunOptions
+    from mavigc.cosim.engine import run_system
+    from mavigc.cosim.result import RunOptions
 
     system = _plant_system(native_fmu("MavPlant"))
     ref = run_system(system, RunOptions(duration=30.0))
@@ -90,7 +90,7 @@ def _native_rectangle():
 def test_c_host_flies_the_rectangle_with_the_native_fmus_like_our_master(host, tmp_path):
     """The paper's rectangle, all three native FMUs, in a C master with no Python in the
     process: every signal of every tick equal to our master's run."""
-    from master.engine import run_system
+    from mavigc.cosim.engine import run_system
 
     system, options = _native_rectangle()
     ref = run_system(system, options)
@@ -153,8 +153,8 @@ def _memcheck(exe: Path, spec: Path, tmp_path: Path) -> tuple[subprocess.Complet
 
 
 def test_valgrind_finds_no_invalid_access_and_no_leak_in_a_plant_run(host, tmp_path):
-    from master.engine import run_system
-    from master.result import RunOptions
+    from mavigc.cosim.engine import run_system
+    from mavigc.cosim.result import RunOptions
 
     system = _plant_system(native_fmu("MavPlant"))
     ref = run_system(system, RunOptions(duration=30.0))
@@ -169,7 +169,7 @@ def test_valgrind_finds_no_invalid_access_and_no_leak_in_a_plant_run(host, tmp_p
 def test_valgrind_on_the_whole_rectangle_mission_in_the_c_host(host, tmp_path):
     """memcheck on the C master flying the rectangle with the three native FMUs to
     mission complete: no invalid read or write, every heap block freed."""
-    from master.engine import run_system
+    from mavigc.cosim.engine import run_system
 
     system, options = _native_rectangle()
     ref = run_system(system, options)
@@ -222,7 +222,7 @@ def test_model_state_and_initialization_paths_under_valgrind(name, tmp_path):
     initialization mode with reads in between (each a reconfiguration), the FMU state got,
     overwritten, serialised into another instance, reset and a second run: no invalid
     read or write, every heap block freed, the checks of the program hold."""
-    from native.build import CFLAGS, fmi2_headers
+    from mavigc.fmi.native.build import CFLAGS, fmi2_headers
     from native_support import HERE, cc, staged_sources
 
     exe = tmp_path / "model_paths"
@@ -431,7 +431,7 @@ def test_fmpy_alone_flies_the_rectangle_with_the_native_fmus(tmp_path):
     signal equal to our master's run."""
     import numpy as np
 
-    from master.engine import run_system
+    from mavigc.cosim.engine import run_system
 
     system, options = _native_rectangle()
     ref = run_system(system, options)
@@ -454,7 +454,7 @@ def test_the_documented_command_rebuilds_an_equal_binary(tmp_path, built_fmus):
     headers, builds a binary whose outputs equal the shipped one's bit for bit."""
     import zipfile
 
-    from native.build import CFLAGS, fmi2_headers
+    from mavigc.fmi.native.build import CFLAGS, fmi2_headers
     from native_support import cc
     from test_conformance import trajectory
 
@@ -485,7 +485,7 @@ def test_mixed_scenario_native_plant_with_pythonfmu_components_in_a_fresh_proces
     results folder): the same summary as the all-pythonfmu run."""
     import tomllib
 
-    from mission.campaign.spec import set_key
+    from mavigc.mission.campaign.spec import set_key
 
     doc = (REPO / "scenarios" / "straight.toml").read_text()
     fmus = dict(mission_fmus(built_fmus), plant=native_fmu("MavPlant"))
@@ -518,7 +518,7 @@ def test_mixed_scenario_native_plant_with_pythonfmu_components_in_a_fresh_proces
 def _fmus(built_fmus, native: bool) -> dict[str, Path]:
     """The rectangle's three FMUs by role: pythonfmu, or native where a native build
     exists (native.SPECS)."""
-    from native import SPECS
+    from mavigc.mission.buildcli import NATIVE as SPECS
 
     return mission_fmus(lambda n: native_fmu(n) if native and n in SPECS else built_fmus(n))
 
@@ -534,7 +534,7 @@ def test_libcosim_flies_the_rectangle_with_the_native_fmus(built_fmus, tmp_path)
     numbers, every signal."""
     import numpy as np
 
-    from master.engine import run_system
+    from mavigc.cosim.engine import run_system
     from native_support import mission_system
     from test_interop_libcosim import RUNNER, _libcosim_available
 
@@ -580,7 +580,7 @@ def test_export_ssp_of_a_native_scenario_runs_in_libcosim(built_fmus, tmp_path):
 
     import numpy as np
 
-    from mission.cli import main
+    from mavigc.mission.cli import main
     from native_support import mission_system
     from test_interop_libcosim import RUNNER, _libcosim_available
 
@@ -629,8 +629,8 @@ def test_a_campaign_flies_the_native_fmus(built_fmus, tmp_path):
     every number in it within 1e-9 (relative) of it."""
     import csv
 
-    from mission.campaign.execute import run_campaign
-    from mission.campaign.spec import load_campaign
+    from mavigc.mission.campaign.execute import run_campaign
+    from mavigc.mission.campaign.spec import load_campaign
 
     def campaign(name, fmus):
         body = "".join(f'"{r}.fmu" = "{p}"\n' for r, p in fmus.items())

@@ -23,11 +23,11 @@ pytestmark = pytest.mark.integration
 DECLS = {"MavPlant": "plant.interface", "IgcController": "controller.interface",
          "WaypointSupervisor": "supervisor.interface", "MavEnvironment": "environment.interface",
          "MavSensors": "sensors.interface"}
-SLAVES = {"MavPlant": "plant.fmu:MavPlantSlave",
-          "IgcController": "controller.fmu:IgcControllerSlave",
-          "WaypointSupervisor": "supervisor.fmu:WaypointSupervisorSlave",
-          "MavEnvironment": "environment.fmu:MavEnvironmentSlave",
-          "MavSensors": "sensors.fmu:MavSensorsSlave"}
+SLAVES = {"MavPlant": "mavigc.components.plant.fmu:MavPlantSlave",
+          "IgcController": "mavigc.components.igc.fmu:IgcControllerSlave",
+          "WaypointSupervisor": "mavigc.components.supervisor.fmu:WaypointSupervisorSlave",
+          "MavEnvironment": "mavigc.components.environment.fmu:MavEnvironmentSlave",
+          "MavSensors": "mavigc.components.sensors.fmu:MavSensorsSlave"}
 
 
 def _xml_of_fmu(path) -> ET.Element:
@@ -36,7 +36,7 @@ def _xml_of_fmu(path) -> ET.Element:
 
 
 def _generated(name: str) -> ET.Element:
-    from native.modeldesc import model_description
+    from mavigc.fmi.native.modeldesc import model_description
 
     decl = importlib.import_module(DECLS[name]).DECLARATION
     meta = {"generationTool": "t", "generationDateAndTime": "2026-01-01T00:00:00+00:00",
@@ -103,7 +103,7 @@ def _differences(py: ET.Element, nat: ET.Element, decl) -> dict[str, list[str]]:
 
 @pytest.mark.parametrize("name", list(DECLS))
 def test_generated_description_equals_pythonfmus_but_for_the_intended(name, built_fmus):
-    from native.modeldesc import INTENDED_DIFFERENCES
+    from mavigc.fmi.native.modeldesc import INTENDED_DIFFERENCES
 
     decl = importlib.import_module(DECLS[name]).DECLARATION
     diff = _differences(_xml_of_fmu(built_fmus(name)), _generated(name), decl)
@@ -113,8 +113,8 @@ def test_generated_description_equals_pythonfmus_but_for_the_intended(name, buil
 
 
 def test_the_built_native_plant_carries_the_generated_description(built_fmus):
-    from native.modeldesc import INTENDED_DIFFERENCES
-    from plant.interface import DECLARATION
+    from mavigc.components.plant.interface import DECLARATION
+    from mavigc.fmi.native.modeldesc import INTENDED_DIFFERENCES
 
     nat = _xml_of_fmu(native_fmu("MavPlant"))
     diff = _differences(_xml_of_fmu(built_fmus("MavPlant")), nat, DECLARATION)
@@ -136,8 +136,8 @@ def test_the_built_native_plant_carries_the_generated_description(built_fmus):
 def test_settable_states_and_kinds_are_fmikit_bases(name):
     """The C table's rules (native.modeldesc.fmi_variables) against fmikit.base itself,
     on the pythonfmu slave's registered variables."""
-    from fmikit.base import STATE_NAMES, _kind, settable_states
-    from native.modeldesc import fmi_variables
+    from mavigc.fmi.base import STATE_NAMES, _kind, settable_states
+    from mavigc.fmi.native.modeldesc import fmi_variables
 
     module, _, cls = SLAVES[name].partition(":")
     slave = getattr(importlib.import_module(module), cls)(instance_name="probe")

@@ -1,4 +1,4 @@
-"""The native MavPlant (src/native, issue 14) against its reference, the pythonfmu MavPlant
+"""The native MavPlant (plant/c, issue 14) against its reference, the pythonfmu MavPlant
 and the Python it is generated from: bit for bit.
 
 References: the pythonfmu build of the same declaration (fmikit); plant.params.load_params
@@ -33,7 +33,7 @@ from test_conformance import trajectory
 
 pytestmark = pytest.mark.integration
 
-DATA = REPO / "src" / "plant" / "data"
+DATA = REPO / "src" / "mavigc" / "components" / "plant" / "data"
 plant = native_fixture("MavPlant")
 
 
@@ -102,7 +102,7 @@ def test_driven_outputs_equal_the_pythonfmu_plant_bit_for_bit(plant, built_fmus,
     ref = trajectory(built_fmus("MavPlant"), "MavPlant", 400)
     got = trajectory(plant, "MavPlant", 400)
     assert got == ref  # every output of every step, == on floats
-    from plant.interface import DECLARATION
+    from mavigc.components.plant.interface import DECLARATION
 
     names = list(DECLARATION.outputs)
     assert len(ref[0]) == len(names) == 25 and ref[0] != ref[-1]
@@ -130,8 +130,8 @@ def test_missions_with_the_native_plant_equal_pythonfmu(plant, built_fmus, scena
 def _scaled_files(tmp_path: Path, n: int) -> list[Path]:
     """Data files as a campaign writes them (mission.campaign.plantscale: the packaged
     file's entries times factors, dumped at full precision), random factors 0.7-1.3."""
-    from mission.campaign.plantscale import dump_doc, scaled_doc
-    from plant.params import SCHEMA
+    from mavigc.components.plant.params import SCHEMA
+    from mavigc.mission.campaign.plantscale import dump_doc, scaled_doc
 
     rng = random.Random(14)
     out = []
@@ -149,8 +149,8 @@ def test_values_and_folded_constants_equal_python_bit_for_bit(probe, tmp_path):
     the packaged file, the priors and 25 campaign-scaled files."""
     from dataclasses import fields
 
-    from plant import dynamics
-    from plant.params import SCHEMA, load_params
+    from mavigc.components.plant import dynamics
+    from mavigc.components.plant.params import SCHEMA, load_params
 
     files = ["", str(DATA / "mav150.toml"), str(DATA / "mav150_priors.toml"),
              *map(str, _scaled_files(tmp_path, 25))]
@@ -209,7 +209,7 @@ def _limits_crossed(text: str) -> str:
 
 @pytest.mark.parametrize("case", sorted(_BAD))
 def test_a_bad_data_file_is_refused_with_pythons_message(probe, tmp_path, case):
-    from plant.params import ParameterFileError, load_params
+    from mavigc.components.plant.params import ParameterFileError, load_params
 
     path = tmp_path / f"{case}.toml"
     path.write_text(_bad_text(case), encoding="utf-8")

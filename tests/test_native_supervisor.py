@@ -90,7 +90,7 @@ def test_outputs_equal_the_pythonfmu_supervisor_bit_for_bit(sup, built_fmus, cas
 
 
 def _outputs():
-    from supervisor.interface import DECLARATION
+    from mavigc.components.supervisor.interface import DECLARATION
 
     return [(v.name, v.type) for v in DECLARATION.variables if v.causality == "output"]
 
@@ -197,7 +197,7 @@ def test_flight_extensions_equal_the_pythonfmu_supervisor_bit_for_bit(sup, built
         assert extended  # roll-hold wings level: the waypoint inside the turn circle
     if start.get("rollhold_extend") is False:
         assert not extended
-    from supervisor.params import parse_waypoints
+    from mavigc.components.supervisor.params import parse_waypoints
 
     wps = parse_waypoints(start["waypoints"])
     default = start.get("h_ref_default", 20.0)
@@ -252,8 +252,8 @@ _BAD_PARAMS = [{"r_t": 0.0}, {"R_min": -1.0}, {"phi_r": 0.0}, {"rho_switch": 3.5
 
 def _python_error(start: dict) -> str | None:
     """What supervisor.stepper.configure says about these parameter values, or None."""
-    from supervisor.interface import DECLARATION
-    from supervisor.stepper import STEPPER
+    from mavigc.components.supervisor.interface import DECLARATION
+    from mavigc.components.supervisor.stepper import STEPPER
 
     values = DECLARATION.start_values("parameter")
     values.update(start)

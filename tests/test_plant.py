@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from plant.dynamics import airframe_derivatives, derivatives
-from plant.integrate import integrate
-from plant.linearize import linearize, open_loop_report
-from plant.paper import PAPER_TRIM
-from plant.params import SCHEMA, ParameterFileError, load_params, params_from_dict
-from plant.state import N_INPUTS, I, S
-from plant.trim import trim
+from mavigc.components.plant.dynamics import airframe_derivatives, derivatives
+from mavigc.components.plant.integrate import integrate
+from mavigc.components.plant.linearize import linearize, open_loop_report
+from mavigc.components.plant.paper import PAPER_TRIM
+from mavigc.components.plant.params import SCHEMA, ParameterFileError, load_params, params_from_dict
+from mavigc.components.plant.state import N_INPUTS, I, S
+from mavigc.components.plant.trim import trim
 
 P = load_params()
 
@@ -39,7 +39,7 @@ def _doc():
     import tomllib
     from pathlib import Path
 
-    import plant.params as pp
+    import mavigc.components.plant.params as pp
     return tomllib.loads(Path(pp.__file__).with_name("data").joinpath("mav150.toml").read_text())
 
 
@@ -72,9 +72,9 @@ def test_parameters_carry_only_parameters_and_the_cache_drops_with_them():
     `ParamsCache`, not on the frozen PlantParams; an entry goes when its parameters do."""
     import gc
 
-    from plant.dynamics import constants
-    from plant.integrate import advance
-    from plant.params import ParamsCache
+    from mavigc.components.plant.dynamics import constants
+    from mavigc.components.plant.integrate import advance
+    from mavigc.components.plant.params import ParamsCache
 
     p = P.with_values(mass=0.054)
     x, u = [0.0] * 16, [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]
@@ -126,7 +126,7 @@ def test_linearisation_against_nonlinear_response(turn):
     """A_c, B_c predict the nonlinear state rates of small perturbations (second order)."""
     lm = linearize(P, turn)
     rng = np.random.default_rng(1)
-    from plant.state import PAPER_STATES
+    from mavigc.components.plant.state import PAPER_STATES
     f0 = np.array([airframe_derivatives(turn.x, turn.elevator, turn.rudder, turn.thrust,
                                         (0, 0, 0), P)[s] for s in PAPER_STATES])
     for eps in (1e-3, 1e-4):
@@ -154,7 +154,7 @@ def test_coupled_vs_decoupled_spiral(turn):
 
 def test_open_loop_modes_targets(turn):
     """Targets of the plant issue against the paper's open-loop table."""
-    from plant.paper import PAPER_OPEN_LOOP as OL
+    from mavigc.components.plant.paper import PAPER_OPEN_LOOP as OL
 
     rep = open_loop_report(P, turn)
     sp, ph = rep["short_period"], rep["phugoid"]
@@ -200,10 +200,11 @@ def test_fixed_step_integration_matches_solve_ivp(straight):
 def test_open_loop_from_paper_initial_conditions_spirals_out():
     """Paper's initial conditions, trim inputs held: stays within 0.01 rad for >= 0.5 s
     (plant issue target), then the unstable coupled spiral rolls it into a dive. The issue's
-    2-4 s to 0.3 rad bank is NOT met (measured ~8 s, see src/plant/README.md); this test
+    2-4 s to 0.3 rad bank is NOT met (measured ~8 s, see
+    src/mavigc/components/plant/README.md); this test
     checks the met part and the direction of the divergence, not that timing."""
-    from plant.interface import PAPER_INITIAL
-    from plant.state import N_STATES
+    from mavigc.components.plant.interface import PAPER_INITIAL
+    from mavigc.components.plant.state import N_STATES
     x = [0.0] * N_STATES
     for k, s in (("u", S.U), ("v", S.V), ("w", S.W), ("phi", S.PHI), ("theta", S.THETA),
                  ("h", S.H), ("elevator", S.DE), ("rudder", S.DR)):
@@ -227,7 +228,7 @@ def test_air_data_is_the_wind_triangle_in_body_axes():
     """Reference: v_air = v_body - R_nb(phi, theta, psi) w_ned with the 3-2-1 rotation from
     NED to FRD body axes (independent numpy matrices); Va = |v_air|, alpha = atan2(w, u),
     beta = asin(v / Va)."""
-    from plant.dynamics import air_data
+    from mavigc.components.plant.dynamics import air_data
 
     def rot(phi, theta, psi):  # NED -> body, 3-2-1
         cz, sz, cy, sy, cx, sx = (np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta),

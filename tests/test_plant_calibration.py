@@ -17,12 +17,12 @@ from pathlib import Path
 
 import pytest
 
-import plant.params as pp
-from plant.calibrate import main
-from plant.linearize import open_loop_report
-from plant.paper import DESIGN_POINT, PAPER_OPEN_LOOP, PAPER_TRIM
-from plant.params import load_params
-from plant.trim import trim
+import mavigc.components.plant.params as pp
+from mavigc.components.plant.calibrate import main
+from mavigc.components.plant.linearize import open_loop_report
+from mavigc.components.plant.paper import DESIGN_POINT, PAPER_OPEN_LOOP, PAPER_TRIM
+from mavigc.components.plant.params import load_params
+from mavigc.components.plant.trim import trim
 
 
 def _values(path: Path) -> list[str]:

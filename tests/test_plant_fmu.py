@@ -28,10 +28,10 @@ def test_plant_fmu_validates_and_has_units(built_fmus):
 
 
 def test_plant_fmu_matches_in_process_model(built_fmus):
-    from plant.integrate import integrate
-    from plant.interface import PAPER_INITIAL
-    from plant.params import load_params
-    from plant.state import N_INPUTS, N_STATES, S
+    from mavigc.components.plant.integrate import integrate
+    from mavigc.components.plant.interface import PAPER_INITIAL
+    from mavigc.components.plant.params import load_params
+    from mavigc.components.plant.state import N_INPUTS, N_STATES, S
 
     with hosted(built_fmus("MavPlant")) as host:
         fmu, vr = host.instantiate("plant"), host.vr
@@ -160,15 +160,17 @@ def test_plant_fmu_kernel_is_built_from_the_sources_it_ships(tmp_path, built_fmu
     import shutil
     import zipfile
 
-    from fmikit.build import SRC, FmuSpec, build_fmu
-    from fmikit.buildall import SPECS
-    from plant.kernel import c_source
+    from mavigc.components.plant.kernel import c_source
+    from mavigc.fmi.build import SRC, FmuSpec, build_fmu
+    from mavigc.mission.buildcli import SPECS
 
     root = tmp_path / "src"
-    for pkg in ("plant", "fmikit"):
+    for pkg in ("mavigc/components/plant", "mavigc/fmi"):
         shutil.copytree(SRC / pkg, root / pkg, ignore=shutil.ignore_patterns("__pycache__",
                                                                              "_native"))
-    dyn = root / "plant" / "dynamics.py"
+    for init in ("mavigc/__init__.py", "mavigc/components/__init__.py"):
+        shutil.copy(SRC / init, root / init)
+    dyn = root / "mavigc/components/plant" / "dynamics.py"
     text = dyn.read_text()
     assert text.count("fx * inv_m - g * st") == 1
     dyn.write_text(text.replace("fx * inv_m - g * st", "fx * inv_m - 2.0 * g * st"))

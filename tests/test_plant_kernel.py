@@ -23,11 +23,11 @@ from pathlib import Path
 
 import pytest
 
-from plant import dynamics, kernel
-from plant.dynamics import saturate_inputs
-from plant.integrate import advance, python_step
-from plant.params import load_params
-from plant.state import N_STATES, S
+from mavigc.components.plant import dynamics, kernel
+from mavigc.components.plant.dynamics import saturate_inputs
+from mavigc.components.plant.integrate import advance, python_step
+from mavigc.components.plant.params import load_params
+from mavigc.components.plant.state import N_STATES, S
 
 P = load_params()
 HAVE_CC = bool(shutil.which("cc") or shutil.which("gcc"))
@@ -141,7 +141,8 @@ def test_emitted_c_compiles_to_the_kernel_that_is_loaded(tmp_path):
     """`python -m plant.kernel --emit DIR` writes the C; built by its header's command it
     is the library the stepper loaded (same digest) and steps to the same doubles; the
     source kept beside the loaded library is the same text."""
-    proc = subprocess.run([sys.executable, "-m", "plant.kernel", "--emit", str(tmp_path)],
+    proc = subprocess.run([sys.executable, "-m", "mavigc.components.plant.kernel", "--emit",
+                           str(tmp_path)],
                           capture_output=True, text=True, check=True)
     c_file = Path(proc.stdout.strip())
     loaded = kernel.kernel_for(P)
@@ -156,7 +157,8 @@ def test_emitted_c_compiles_to_the_kernel_that_is_loaded(tmp_path):
 
 
 def test_the_kernel_command_wants_emit_or_build():
-    proc = subprocess.run([sys.executable, "-m", "plant.kernel"], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "mavigc.components.plant.kernel"],
+                          capture_output=True,
                           text=True)
     assert proc.returncode == 2 and "--emit" in proc.stderr
 

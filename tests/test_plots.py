@@ -10,8 +10,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mission.plots import PlotContext, heading_cut, make_plots, waypoint_labels, wrap_deg
-from mission.results import short_reason, summarize, summary_md
+from mavigc.cosim.result import short_reason
+from mavigc.mission.plots import PlotContext, heading_cut, make_plots, waypoint_labels, wrap_deg
+from mavigc.mission.results import summarize, summary_md
 from test_master_results import WAYPOINTS, _result
 
 RECTANGLE = [(80, 0), (80, 100), (80, 200), (-20, 200), (-20, 100), (-20, 0), (80, 0)]

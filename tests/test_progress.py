@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from mission.progress import Console, about, bars_wanted, duration
+from mavigc.mission.progress import Console, about, bars_wanted, duration
 
 ROOT = Path(__file__).resolve().parents[1]
-MAV = [sys.executable, "-m", "mission.cli"]
+MAV = [sys.executable, "-m", "mavigc.mission.cli"]
 
 
 class _Tty(io.StringIO):

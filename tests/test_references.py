@@ -26,11 +26,11 @@ from regen import regenerating
 ROOT = Path(__file__).resolve().parents[1]
 REF = Path(__file__).resolve().parent / "reference"
 
-READMES = {"src/plant/README.md": "plant.interface",
-           "src/controller/README.md": "controller.interface",
-           "src/supervisor/README.md": "supervisor.interface",
-           "src/environment/README.md": "environment.interface",
-           "src/sensors/README.md": "sensors.interface"}
+READMES = {"src/mavigc/components/plant/README.md": "mavigc.components.plant.interface",
+           "src/mavigc/components/igc/README.md": "mavigc.components.igc.interface",
+           "src/mavigc/components/supervisor/README.md": "mavigc.components.supervisor.interface",
+           "src/mavigc/components/environment/README.md": "mavigc.components.environment.interface",
+           "src/mavigc/components/sensors/README.md": "mavigc.components.sensors.interface"}
 _BLOCK = re.compile(r"(<!-- variables: generated from `(?P<mod>[\w.]+)\.DECLARATION`[^\n]*-->\n)"
                     r"(?P<body>.*?)(<!-- end variables -->)", re.S)
 
@@ -55,7 +55,7 @@ DECIMATE = 25  # rows: every 0.5 s at the 0.02 s tick
 
 @pytest.mark.parametrize("name", ["straight", "rectangle"])
 def test_paper_mission_matches_stored_trajectory(name):
-    from mission.run import run_direct
+    from mavigc.mission.run import run_direct
 
     run = run_direct(ROOT / "scenarios" / f"{name}.toml")
     r = run.result

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.robustness import PERTURBATIONS, Case, Perturbation, delayed_stepper, fly
-from mission.run import run_direct
-from mission.scenario import load_scenario
+from mavigc.mission.robustness import PERTURBATIONS, Case, Perturbation, delayed_stepper, fly
+from mavigc.mission.run import run_direct
+from mavigc.mission.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -34,7 +34,7 @@ def test_the_matrix_is_issue_10s():
 def test_delayed_controller_is_the_same_commands_n_samples_later():
     """A FIFO of n controller samples: the delayed stepper's outputs are the base's,
     shifted by n steps (identity on the recorded commands, open loop)."""
-    from controller.stepper import STEPPER
+    from mavigc.components.igc.stepper import STEPPER
 
     cfg = STEPPER.configure(STEPPER.parameter_values())
     u = STEPPER.declaration.Inputs()
@@ -73,7 +73,7 @@ def test_a_fault_is_a_result_not_an_exception(tmp_path):
 
 
 def test_cli_bad_perturbation_is_one_line_exit_2():
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "robustness",
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "robustness",
                         "--perturbations", "mass x9"], capture_output=True, text=True,
                        cwd=ROOT)
     assert p.returncode == 2 and p.stdout == ""
@@ -83,7 +83,7 @@ def test_cli_bad_perturbation_is_one_line_exit_2():
 
 def test_cli_table_for_one_mission(tmp_path):
     out = tmp_path / "t.md"
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "robustness",
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "robustness",
                         str(SCENARIOS / "suite" / "waypoint_astern.toml"), "--perturbations",
                         "nominal,delay +1", "--workers", "1", "--markdown", str(out)],
                        capture_output=True, text=True, cwd=ROOT)
@@ -100,23 +100,25 @@ def _doc(name: str) -> dict:
 
 def test_initial_velocity_is_relative_to_the_air_by_default():
     """In a steady wind the plant starts at the air-relative trim (Va, alpha, beta of
-    still air, plant.dynamics.air_data); 'ground' takes init_u, v, w as the state."""
-    from plant.dynamics import air_data
+    still air, plant.dynamics.air_data): its air_relative_start adds the wind it receives
+    at t = 0; 'ground' takes init_u, v, w as the state."""
+    from mavigc.components.plant.dynamics import air_data
+    from plant_support import start_velocity
 
     doc = _doc("suite/crosswind_line_3ms.toml")
     air = load_scenario(SCENARIOS / "straight.toml", check_fmus=False, data=doc)
     p = air.component("plant").parameters
     wind = (p.get("wind_north", 0.0), p.get("wind_east", 0.0), p.get("wind_down", 0.0))
     assert any(wind)
-    windy = air_data(p["init_u"], p["init_v"], p["init_w"], p["init_phi"], p["init_theta"],
-                     p["init_psi"], *wind)
+    windy = air_data(*start_velocity(p), p["init_phi"], p["init_theta"], p["init_psi"],
+                     *wind)
     raw = doc["plant"]["parameters"]
     still = air_data(raw["init_u"], raw["init_v"], raw["init_w"], raw["init_phi"],
                      raw["init_theta"], raw["init_psi"], 0.0, 0.0, 0.0)
     assert np.allclose(windy[3:], still[3:], atol=1e-12)
     doc["plant"]["initial_velocity"] = "ground"
     ground = load_scenario(SCENARIOS / "straight.toml", check_fmus=False, data=doc)
-    assert ground.component("plant").parameters["init_u"] == raw["init_u"]
+    assert start_velocity(ground.component("plant").parameters)[0] == raw["init_u"]
     doc["plant"]["initial_velocity"] = "sky"
     with pytest.raises(Exception, match="plant.initial_velocity"):
         load_scenario(SCENARIOS / "straight.toml", check_fmus=False, data=doc)

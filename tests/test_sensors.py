@@ -16,11 +16,11 @@ import struct
 import numpy as np
 import pytest
 
-from fmikit.component import ParameterError
-from sensors.interface import DECLARATION, TRUTH
-from sensors.params import CHANNELS, DEFAULTS, ERROR_PARAMETERS
-from sensors.report import cases, error_statistics
-from sensors.stepper import STEPPER
+from mavigc.components.sensors.interface import DECLARATION, TRUTH
+from mavigc.components.sensors.params import CHANNELS, DEFAULTS, ERROR_PARAMETERS
+from mavigc.components.sensors.report import cases, error_statistics
+from mavigc.components.sensors.stepper import STEPPER
+from mavigc.fmi.component import ParameterError
 
 ZERO = {k: 0.0 for k in ERROR_PARAMETERS}
 OUT = {name: i for i, name in enumerate(DECLARATION.outputs)}
@@ -152,7 +152,7 @@ def test_noise_streams_never_move():
     """A seed keeps its errors when a channel is added: p .. h draw the streams they drew
     before the airspeed channel (2i, 2i+1), the GPS 14 .. 19, the airspeed 20 and 21; no
     two draws share a stream."""
-    from sensors.stepper import GPS_STREAMS, channel_streams
+    from mavigc.components.sensors.stepper import GPS_STREAMS, channel_streams
 
     streams = {c: channel_streams(i) for i, c in enumerate(CHANNELS)}
     assert [streams[c] for c in ("p", "q", "r", "phi", "theta", "psi", "h")] == [

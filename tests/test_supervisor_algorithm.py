@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from supervisor.algorithm import (
+from mavigc.components.supervisor.algorithm import (
     Event,
     Mode,
     SupervisorInputs,
@@ -24,7 +24,7 @@ from supervisor.algorithm import (
     update,
     wrap_pi,
 )
-from supervisor.params import SupervisorParams, Waypoint
+from mavigc.components.supervisor.params import SupervisorParams, Waypoint
 
 VA = 8.0  # paper Table I cruise airspeed [m/s]
 ANGLE_TOL = 1e-12  # [rad]

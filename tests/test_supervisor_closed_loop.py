@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from supervisor.algorithm import (
+from mavigc.components.supervisor.algorithm import (
     Mode,
     SupervisorInputs,
     initial_state,
@@ -20,7 +20,7 @@ from supervisor.algorithm import (
     pn_acceleration,
     update,
 )
-from supervisor.params import G0, load_params
+from mavigc.components.supervisor.params import G0, load_params
 
 VA = 8.0                      # [m/s] paper Table I
 PHI_MAX = np.deg2rad(20.0)    # [rad] bank limit, the same phi_max that sets R_min

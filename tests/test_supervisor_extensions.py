@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from supervisor.algorithm import (
+from mavigc.components.supervisor.algorithm import (
     Event,
     Mode,
     SupervisorInputs,
@@ -20,7 +20,7 @@ from supervisor.algorithm import (
     output,
     update,
 )
-from supervisor.params import Waypoint, load_params
+from mavigc.components.supervisor.params import Waypoint, load_params
 
 DEG = math.pi / 180.0
 

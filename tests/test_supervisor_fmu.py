@@ -10,10 +10,10 @@ import math
 
 import pytest
 
-from fmikit.base import FmuCallError
-from supervisor.algorithm import SupervisorInputs, initial_state, output, update
-from supervisor.fmu import WaypointSupervisorSlave
-from supervisor.params import load_params
+from mavigc.components.supervisor.algorithm import SupervisorInputs, initial_state, output, update
+from mavigc.components.supervisor.fmu import WaypointSupervisorSlave
+from mavigc.components.supervisor.params import load_params
+from mavigc.fmi.base import FmuCallError
 
 CONTRACT = {  # name: (causality, unit or None for non-Real)
     "gps_north": ("input", "m"), "gps_east": ("input", "m"), "psi": ("input", "rad"),

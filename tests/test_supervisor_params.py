@@ -10,8 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from fmikit.errors import InputError
-from supervisor.params import (
+from mavigc.components.supervisor.params import (
     DEFAULT_WAYPOINTS,
     SupervisorParamError,
     SupervisorParams,
@@ -22,6 +21,7 @@ from supervisor.params import (
     min_turn_radius,
     parse_waypoints,
 )
+from mavigc.fmi.errors import InputError
 
 
 def test_parse_waypoints_ok_with_whitespace_and_trailing_separator():
@@ -78,7 +78,7 @@ def test_load_params_default_file_matches_dataclass_defaults():
     differ, with the values the README gives."""
     from dataclasses import replace
 
-    from supervisor.params import flight_extensions
+    from mavigc.components.supervisor.params import flight_extensions
 
     p = load_params()
     d = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
@@ -107,15 +107,20 @@ def _write(tmp_path, text):
 
 def _default_text():
     from importlib import resources
-    return resources.files("supervisor").joinpath("data", "supervisor.toml").read_text()
+    files = resources.files("mavigc.components.supervisor")
+    return files.joinpath("data", "supervisor.toml").read_text()
 
 
 def test_load_params_rejects_unknown_missing_nonfinite(tmp_path):
     base = _default_text()
-    with pytest.raises(SupervisorParamError, match=r"unknown key\(s\) \['bogus'\]"):
+    with pytest.raises(SupervisorParamError, match="key 'bogus': unknown key"):
         load_params(_write(tmp_path, base + '\n[bogus]\nvalue = 1.0\nunit = "m"\n'))
-    missing = base.replace("[r_t]", "[r_t_renamed]")
-    with pytest.raises(SupervisorParamError, match="missing key.*r_t"):
+    missing = base.replace("[r_t]\nvalue = 10.0\n", "[unused]\nvalue = 10.0\n").replace(
+        "\n[unused]", "\n[zz_unused]")
+    with pytest.raises(SupervisorParamError, match="unknown key"):
+        load_params(_write(tmp_path, missing))
+    missing = "\n".join(block for block in base.split("\n\n") if not block.startswith("[r_t]"))
+    with pytest.raises(SupervisorParamError, match="missing key 'r_t'"):
         load_params(_write(tmp_path, missing))
     nonfinite = base.replace("value = 10.0\nunit = \"m\"", "value = nan\nunit = \"m\"")
     with pytest.raises(SupervisorParamError, match="r_t.*finite"):

@@ -2,8 +2,9 @@
 
 docs/examples/add_output.patch (generated from EDITS here; MAV_IGC_REGENERATE=1)
 adds `speed` = |(u, v, w)| [m/s] to the plant by editing
-src/plant/interface.py (the declaration) and src/plant/stepper.py (the stepper) and nothing
-else. Applied to a copy of the sources: the FMU built from the copy has the new output
+src/mavigc/components/plant/interface.py (the declaration) and
+src/mavigc/components/plant/stepper.py (the stepper) and nothing else. Applied to a copy of
+the sources: the FMU built from the copy has the new output
 (modelDescription, fmpy validate clean through the build), the FMU master records it as
 `plant.speed` in a mission with the real supervisor and controller, and, in a process on the
 copied sources, the role, the README table and the in-process executor have it too.
@@ -30,12 +31,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: the worked example: (file, anchor, replacement); the anchor must occur once
 EDITS = (
-    ("src/plant/interface.py",
+    ("src/mavigc/components/plant/interface.py",
      '        real("airspeed", "output", "m/s", "airspeed Va", PAPER_TRIM["airspeed"]),\n',
      '        real("airspeed", "output", "m/s", "airspeed Va", PAPER_TRIM["airspeed"]),\n'
      '        real("speed", "output", "m/s", "speed relative to NED, |(u, v, w)|",\n'
      '             PAPER_TRIM["airspeed"]),\n'),
-    ("src/plant/stepper.py",
+    ("src/mavigc/components/plant/stepper.py",
      "    return _new(_Outputs, _STATE_OUT(x) + (va, alpha, beta,",
      "    speed = math.sqrt(x[_U] ** 2 + x[_V] ** 2 + x[_W] ** 2)\n"
      "    return _new(_Outputs, _STATE_OUT(x) + (va, speed, alpha, beta,"),
@@ -72,7 +73,8 @@ def test_the_documented_patch_is_the_worked_example():
 def patched_src(tmp_path_factory) -> Path:
     tree = tmp_path_factory.mktemp("worked_example")
     shutil.copytree(ROOT / "src", tree / "src", ignore=shutil.ignore_patterns("__pycache__"))
-    assert {rel for rel, _a, _n in EDITS} == {"src/plant/interface.py", "src/plant/stepper.py"}
+    assert {rel for rel, _a, _n in EDITS} == {"src/mavigc/components/plant/interface.py",
+                                              "src/mavigc/components/plant/stepper.py"}
     for rel, anchor, new in EDITS:
         path = tree / rel
         path.write_text(path.read_text().replace(anchor, new))
@@ -81,9 +83,9 @@ def patched_src(tmp_path_factory) -> Path:
 
 def test_fmu_built_from_the_patched_sources_records_the_new_output(patched_src, built_fmus,
                                                                  tmp_path):
-    from fmikit.buildall import SPECS
-    from master.engine import run_system
-    from mission.scenario import build_system, load_scenario
+    from mavigc.cosim.engine import run_system
+    from mavigc.mission.buildcli import SPECS
+    from mavigc.mission.scenario import build_system, load_scenario
 
     plant = built_fmus(replace(SPECS["MavPlant"], source_roots=(patched_src,)))
     text = (ROOT / "scenarios" / "rectangle.toml").read_text().replace(
@@ -103,9 +105,9 @@ def test_fmu_built_from_the_patched_sources_records_the_new_output(patched_src, 
 
 def test_role_table_and_direct_loop_follow_in_the_patched_tree(patched_src):
     code = (
-        "from mission.roles import ROLES\n"
-        "from plant.interface import DECLARATION\n"
-        "from mission.run import run_direct\n"
+        "from mavigc.mission.roles import ROLES\n"
+        "from mavigc.components.plant.interface import DECLARATION\n"
+        "from mavigc.mission.run import run_direct\n"
         "assert 'speed' in ROLES['plant'].variables\n"
         "assert '| `speed` | output | Real | m/s |' in DECLARATION.markdown_table()\n"
         f"r = run_direct({str(ROOT / 'scenarios' / 'straight.toml')!r}, duration=1.0).result\n"

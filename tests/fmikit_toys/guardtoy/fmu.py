@@ -8,7 +8,7 @@ parameter gain [1] in [0, 10]; fixed parameter offset [rad], shown in deg, in
 
 import math
 
-from fmikit.base import MavFmuBase
+from mavigc.fmi.base import MavFmuBase
 
 
 class GuardToySlave(MavFmuBase):

@@ -8,7 +8,7 @@ negative = never), fail_init (Boolean, raise in exit_initialization), substep [s
 import tomllib
 from pathlib import Path
 
-from fmikit.base import MavFmuBase, SampleClock
+from mavigc.fmi.base import MavFmuBase, SampleClock
 from toylag.model import lag_step
 
 _DATA = Path(__file__).parent / "data" / "lag.toml"

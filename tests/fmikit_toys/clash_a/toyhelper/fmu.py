@@ -1,6 +1,6 @@
 """Slave reporting `toyhelper.constants.GAIN`; identical in clash_a and clash_b."""
 
-from fmikit.base import MavFmuBase
+from mavigc.fmi.base import MavFmuBase
 from toyhelper.constants import GAIN
 
 

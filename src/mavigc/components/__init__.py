@@ -1,0 +1,1 @@
+"""The mav-igc components, one folder each (`mavigc.registry` lists them)."""

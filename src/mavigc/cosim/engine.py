@@ -1,0 +1,540 @@
+"""The FMI executor: runs a `System` on fmpy's low-level FMI 2.0 API.
+
+Lifecycle (per component, in `System.components` order)::
+
+    extract -> FMU2Slave -> instantiate (own logger)
+    -> setupExperiment(0, duration) -> start values allowed when instantiated
+    -> enterInitializationMode -> start values allowed in initialization mode
+    -> outputs -> inputs passes (all connections), one per component
+    -> exitInitializationMode -> read every output (the initial outputs, row 0)
+
+One pass per component (`master.system.init_passes`): an FMU's initial outputs may follow
+the inputs set in initialization mode (ours recompute them: a sensors FMU's first fix is
+the plant's initial state), so the initial values travel a chain of every component. A
+system with an algebraic loop at t = 0 would need a fixed-point test; this engine does the
+fixed number of passes only, as the in-process loop does.
+
+Loop, for tick k = 0 .. n-1 (t_k = k * tick from integers), over the components due at k
+(`k % period == 0`), in `order`::
+
+    gauss-seidel: for each: set its inputs from the latest outputs, doStep, get its outputs
+    jacobi:       set every one's inputs, then doStep each, then get every one's outputs
+    record row k+1 (time t_{k+1}); evaluate the stop conditions
+
+Set and get go through ctypes arrays that are views of two shared numpy buffers (Real;
+Integer and Boolean), one call per component and type, value references resolved once.
+
+Status handling: OK continues; Warning is logged and continues (FMI 2.0: "the
+computation can continue") unless ``stop_on_warning``; Discard, Error and Fatal stop
+the run with status "failed", the component, the time and the FMU's last logged
+messages in the reason. The rows computed so far are returned. Cleanup (terminate,
+freeInstance, remove the unzip folder) runs on every exit path; after Error only
+freeInstance is called, after Fatal nothing (FMI 2.0, 2.1.3).
+
+Interrupts: inside `master.interrupt.deferred()` a SIGINT or SIGTERM ends the run before
+the next tick (one check of `PENDING` per tick) with status "interrupted"; outside it a
+KeyboardInterrupt (or `Interrupted`) that reaches the engine does the same. Either way
+the cleanup above runs and the rows so far are returned.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import math
+import shutil
+import sys
+import time as _time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from mavigc.cosim.errors import SystemError_
+from mavigc.cosim.interrupt import PENDING, shielded, signal_name
+from mavigc.cosim.result import FmuMessage, RunOptions, RunResult, StopChecker, nonfinite_reason
+from mavigc.cosim.system import NS_PER_S, Interface, System, init_passes, resolve
+
+__all__ = ["run_system"]
+
+log = logging.getLogger(__name__)
+
+_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+_LEVEL = [logging.DEBUG, logging.WARNING, logging.ERROR, logging.ERROR, logging.CRITICAL,
+          logging.INFO]
+_CT = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+
+
+class _StepFailure(Exception):
+    def __init__(self, role: str, what: str, status: int):
+        super().__init__(what)
+        self.role, self.what, self.status = role, what, status
+
+
+class _Instance:
+    """One running FMU: fmpy slave, its own logger, pre-resolved value references."""
+
+    def __init__(self, role: str, interface: Interface, step_ns: int, period: int):
+        self.role = role
+        self.itf = interface
+        self.h = step_ns / NS_PER_S
+        self.period = period
+        self.unzipdir: str | None = None
+        self.fmu = None
+        self.worst = 0  # worst status seen
+        self.initialized = False
+        self.instantiated = False
+        self.messages: list[FmuMessage] = []
+        # filled by _resolve_calls
+        self.gets: list[tuple[Any, Any, Any, Any]] = []  # (fn, vr_arr, c_size_t n, val_arr)
+        self.sets: list[tuple[Any, Any, Any, Any, list[tuple[int, Any, int]]]] = []
+        self.comp = None  # c_void_p of the fmi2Component
+        self.do_step = None
+        self.h_c = None  # c_double step [s]
+
+
+class _Layout:
+    """The recorded columns and the shared output buffers (Real; Integer and Boolean).
+
+    Columns: each component's outputs in modelDescription order, components in
+    `System.components` order; in the buffers, one component's outputs of one type are
+    contiguous, so one get call fills them.
+    """
+
+    def __init__(self, system: System):
+        self.columns: list[str] = []
+        self.units: list[str | None] = []
+        self.real_idx: dict[str, int] = {}
+        self.int_idx: dict[str, int] = {}
+        self.col_of: list[tuple[str, int]] = []  # per column: ("r"|"i", buffer index)
+        for c in system.components:
+            outs = [v for v in c.interface.variables.values()
+                    if v.causality == "output" and v.type in _CT]
+            for typ in ("Real", "Integer", "Boolean"):
+                for v in outs:
+                    if v.type == typ:
+                        idx = self.real_idx if typ == "Real" else self.int_idx
+                        idx[f"{c.role}.{v.name}"] = len(idx)
+            for v in outs:
+                key = f"{c.role}.{v.name}"
+                self.columns.append(key)
+                self.units.append(v.unit)
+                self.col_of.append(("r", self.real_idx[key]) if v.type == "Real"
+                                   else ("i", self.int_idx[key]))
+        self.rbuf = np.zeros(max(1, len(self.real_idx)), dtype=np.float64)
+        self.ibuf = np.zeros(max(1, len(self.int_idx)), dtype=np.int32)
+        self.rbuf_c = (ctypes.c_double * len(self.rbuf)).from_buffer(self.rbuf)
+        self.ibuf_c = (ctypes.c_int * len(self.ibuf)).from_buffer(self.ibuf)
+
+    def locate(self, signal: str):
+        if signal in self.real_idx:
+            return self.rbuf_c, self.real_idx[signal]
+        if signal in self.int_idx:
+            return self.ibuf_c, self.int_idx[signal]
+        return None
+
+
+class _Recorder:
+    """Preallocated rows (every tick, or only the latest when not recording)."""
+
+    def __init__(self, layout: _Layout, n_ticks: int, tick_ns: int, record: bool):
+        n = n_ticks + 1 if record else 1
+        self.layout = layout
+        self.record = record
+        self.rows_r = np.full((n, len(layout.rbuf)), np.nan)
+        self.rows_i = np.zeros((n, len(layout.ibuf)), dtype=np.int32)
+        self.tick_ns = tick_ns
+        self.last = 0  # last tick recorded
+
+    def take(self, k: int) -> None:
+        j = k if self.record else 0
+        self.rows_r[j] = self.layout.rbuf
+        self.rows_i[j] = self.layout.ibuf
+        self.last = k
+
+    def time(self, k: int) -> float:
+        return k * self.tick_ns / NS_PER_S
+
+    def result(self, status, reason, stop_signal, wall, messages, failed_role) -> RunResult:
+        lay = self.layout
+        n = self.last + 1 if self.record else 1
+        data = np.empty((n, len(lay.columns)))
+        for j, (kind, i) in enumerate(lay.col_of):
+            data[:, j] = self.rows_r[:n, i] if kind == "r" else self.rows_i[:n, i]
+        time = (np.arange(n, dtype=np.int64) * self.tick_ns / NS_PER_S if self.record
+                else np.array([self.time(self.last)]))
+        return RunResult(status=status, reason=reason, stop_signal=stop_signal, time=time,
+                         columns=list(lay.columns), units=list(lay.units), data=data,
+                         wall_time_s=wall, messages=messages, failed_role=failed_role)
+
+
+def run_system(system: System, options: RunOptions) -> RunResult:
+    """Run `system` for `options.duration` through FMI; never raises for a failing FMU.
+
+    Bad input (missing FMU, bad connection, bad start value, duration off the tick
+    grid) raises an `InputError` subclass before anything is instantiated.
+    """
+    if any(c.interface is None for c in system.components):
+        system = resolve(system, options.validate)
+    if any(c.fmu is None for c in system.components):
+        missing = [c.role for c in system.components if c.fmu is None]
+        raise SystemError_(f"system: component(s) {missing} have no FMU to run through FMI")
+    n_ticks = system.n_ticks(options.duration)
+    layout = _Layout(system)
+    rec = _Recorder(layout, n_ticks, system.tick_ns, options.record)
+    instances = {c.role: _Instance(c.role, c.interface, c.step_ns,
+                                   c.step_ns // system.tick_ns) for c in system.components}
+    sink: list[FmuMessage] = []
+    status, reason, stop_signal, failed_role = "complete", "", None, None
+    signum = 0
+    t0 = _time.perf_counter()
+    try:
+        _load(system, instances, sink, layout, options)
+        _initialize(system, instances, options)
+        rec.take(0)
+        status, reason, stop_signal = _loop(system, instances, layout, rec, options, n_ticks)
+        signum = PENDING[0] if status == "interrupted" else 0
+    except _StepFailure as exc:
+        status, failed_role = "failed", exc.role
+        inst = instances[exc.role]
+        inst.worst = max(inst.worst, exc.status)
+        reason = f"FMU error in component '{exc.role}': {exc.what}"
+        msgs = _last_messages(inst)
+        if msgs:
+            reason += f"; FMU log: {msgs}"
+        reason += f"; results up to t={rec.time(rec.last):g} s are partial"
+        if PENDING[0] and any("KeyboardInterrupt" in m.message or "Interrupted(" in m.message
+                              for m in inst.messages):
+            signum = PENDING[0]  # a second signal raised inside the FMU's Python: Fatal
+    except KeyboardInterrupt as exc:  # not deferred, or a second signal in our code
+        signum = getattr(exc, "signum", 2)
+    finally:
+        with shielded():  # a second Ctrl-C waits until the FMUs are freed and removed
+            _cleanup(instances.values())
+    if signum:
+        status, failed_role, stop_signal = "interrupted", None, None
+        reason = _interrupted(signum, rec.time(rec.last))
+    wall = _time.perf_counter() - t0
+    if status not in ("complete", "interrupted"):
+        log.warning("run %s: %s", status, reason)
+    result = rec.result(status, reason, stop_signal, wall, sink, failed_role)
+    result.interrupt_signal = signum
+    return result
+
+
+def _interrupted(signum: int, t: float) -> str:
+    return (f"interrupted by {signal_name(signum)} at t={t:g} s; results up to t={t:g} s "
+            "are partial")
+
+
+def _load(system: System, instances, sink, layout: _Layout, options: RunOptions) -> None:
+    """Extract, instantiate (logging on, own logger) and resolve the calls of each FMU."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    for c in system.components:
+        inst = instances[c.role]
+        itf = inst.itf
+        with shielded():  # the folder is made, then named: keep the two together
+            inst.unzipdir = extract(str(itf.path))
+        inst.fmu = FMU2Slave(guid=itf.guid, unzipDirectory=inst.unzipdir,
+                             modelIdentifier=itf.model_identifier, instanceName=c.role,
+                             fmiCallLogger=options.fmi_call_logger)
+        _make_callbacks(inst, sink, instances)
+        try:
+            inst.fmu.instantiate(visible=False, callbacks=inst._callbacks, loggingOn=True)
+        except Exception as exc:
+            raise _StepFailure(c.role, f"instantiate failed: {exc}", 3) from None
+        inst.instantiated = True
+        _resolve_calls(inst, system, layout)
+
+
+def _initialize(system: System, instances, options: RunOptions) -> None:
+    """Start values in their phases, `init_passes` outputs -> inputs passes in
+    initialization mode (each FMU's outputs there follow the inputs set), exit
+    initialization, read the initial outputs."""
+    from fmpy.simulation import (
+        apply_start_values,
+        settable_in_initialization_mode,
+        settable_in_instantiated,
+    )
+
+    ordered = [instances[r] for r in system.order]
+    for c in system.components:
+        inst = instances[c.role]
+        phase = "setupExperiment"
+        try:
+            inst.fmu.setupExperiment(startTime=0.0, stopTime=options.duration)
+            phase = "start values"
+            pending = apply_start_values(inst.fmu, inst.itf.md, dict(c.parameters),
+                                         settable=settable_in_instantiated)
+            phase = "enterInitializationMode"
+            inst.fmu.enterInitializationMode()
+            phase = "start values (initialization mode)"
+            rest = apply_start_values(inst.fmu, inst.itf.md, pending,
+                                      settable=settable_in_initialization_mode)
+        except Exception as exc:
+            raise _StepFailure(c.role, f"{phase} failed at t=0 s: {exc}", 3) from None
+        if rest:
+            raise SystemError_(f"component '{c.role}': could not set start value(s) "
+                               f"{sorted(rest)}")
+    for _ in range(init_passes(system)):  # outputs -> inputs inside initialization mode
+        for inst in ordered:
+            _get_outputs(inst, 0.0)
+        for inst in ordered:
+            _set_inputs(inst, 0.0)
+    for c in system.components:
+        try:
+            instances[c.role].fmu.exitInitializationMode()
+        except Exception as exc:
+            raise _StepFailure(c.role, f"exitInitializationMode failed: {exc}", 3) from None
+        instances[c.role].initialized = True  # fmi2Terminate is legal from here on
+    for inst in ordered:
+        _get_outputs(inst, 0.0)
+
+
+def _schedule(system: System, instances) -> list[list]:
+    """Per tick of the hyperperiod (lcm of the periods): the due instances, in order."""
+    ordered = [instances[r] for r in system.order]
+    hyper = 1
+    for inst in ordered:
+        hyper = hyper * inst.period // math.gcd(hyper, inst.period)
+    return [[inst for inst in ordered if j % inst.period == 0] for j in range(hyper)]
+
+
+def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: RunOptions,
+          n_ticks: int):
+    """The tick loop; returns (status, reason, stop signal)."""
+    stops = StopChecker(options.stop, layout.locate, system.tick_ns)
+    finite = options.check_finite
+    rbuf = layout.rbuf
+    hit = stops.check() if stops else None
+    if hit is None and finite and not math.isfinite(float(rbuf.sum())):
+        hit = -1
+    if hit is not None:
+        return _stop(hit, stops, layout, 0.0)
+    # per tick of the hyperperiod: (sets, doStep, component, step, gets) of each due FMU,
+    # bound once so the loop does no attribute lookups
+    schedule = [[(inst, inst.sets, inst.do_step, inst.comp, inst.h_c, inst.gets)
+                 for inst in due] for due in _schedule(system, instances)]
+    hyper = len(schedule)
+    jacobi = system.scheme == "jacobi"
+    bar, every = _progress(options, n_ticks)
+    warn_stops = options.stop_on_warning
+    c_double = ctypes.c_double
+    tick_ns = system.tick_ns
+    check = stops.check if stops else None
+    rows_r, rows_i, ibuf = rec.rows_r, rec.rows_i, layout.ibuf
+    record = rec.record
+    pending = PENDING  # a deferred SIGINT / SIGTERM (master.interrupt): one check per tick
+    k = 0
+    try:
+        while k < n_ticks:
+            if pending[0]:
+                return "interrupted", "", None
+            t = k * tick_ns / NS_PER_S
+            t_c = c_double(t)
+            due = schedule[k % hyper]
+            # set / doStep / get written out here on purpose: calling helpers cost 1-2 us
+            # of a 60 us tick (measured A/B, best of 9: 59.2 vs 61.2 us)
+            if jacobi:
+                for inst, sets, _do, comp, _h, _gets in due:  # all inputs from the start
+                    for fn, vr, n, val, plan in sets:        # of the tick's outputs
+                        for d, src, s in plan:
+                            val[d] = src[s]
+                        st = fn(comp, vr, n, val)
+                        if st:
+                            _status_fail(inst, st, "set inputs", t, warn_stops)
+                for inst, _sets, do_step, comp, h_c, _gets in due:
+                    st = do_step(comp, t_c, h_c, 1)
+                    if st:
+                        _status_fail(inst, st, "doStep", t, warn_stops)
+                for inst, _sets, _do, comp, _h, gets in due:
+                    for fn, vr, n, val in gets:
+                        st = fn(comp, vr, n, val)
+                        if st:
+                            _status_fail(inst, st, "get outputs", t, warn_stops)
+            else:
+                for inst, sets, do_step, comp, h_c, gets in due:
+                    for fn, vr, n, val, plan in sets:
+                        for d, src, s in plan:
+                            val[d] = src[s]
+                        st = fn(comp, vr, n, val)
+                        if st:
+                            _status_fail(inst, st, "set inputs", t, warn_stops)
+                    st = do_step(comp, t_c, h_c, 1)
+                    if st:
+                        _status_fail(inst, st, "doStep", t, warn_stops)
+                    for fn, vr, n, val in gets:
+                        st = fn(comp, vr, n, val)
+                        if st:
+                            _status_fail(inst, st, "get outputs", t, warn_stops)
+            k += 1
+            j = k if record else 0
+            rows_r[j] = rbuf
+            rows_i[j] = ibuf
+            rec.last = k
+            hit = check() if check is not None else None
+            if hit is None and finite and not math.isfinite(float(rbuf.sum())):
+                hit = -1
+            if hit is not None:
+                return _stop(hit, stops, layout, k * tick_ns / NS_PER_S)
+            if bar is not None and k % every == 0:
+                bar.update(every)
+    finally:
+        if bar is not None:
+            bar.close()
+    return "complete", f"duration {options.duration} s reached", None
+
+
+def _progress(options: RunOptions, n_ticks: int):
+    if not options.progress:
+        return None, 1
+    from tqdm import tqdm
+
+    bar = tqdm(total=n_ticks, unit="tick", desc="simulating", leave=False, file=sys.stderr,
+               mininterval=0.25)
+    return bar, max(1, n_ticks // 200)
+
+
+def _stop(hit: int, stops: StopChecker, layout: _Layout, t: float):
+    if hit < 0:
+        return nonfinite_reason(((n, layout.rbuf[i]) for n, i in layout.real_idx.items()), t)
+    return stops.reason(hit, t)
+
+
+# ---------------------------------------------------------------------------- FMI plumbing
+def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
+                    registry: Mapping[str, _Instance]) -> None:
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+
+    def _logger(env, instance_name, status, category, message):
+        # Route by the instanceName the FMU passes, not by which callback was called:
+        # pythonfmu FMUs share one binary (same soname) and may call another
+        # instance's logger.
+        name = instance_name.decode("utf-8", "replace") if instance_name else ""
+        target = registry.get(name, inst)
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        st = int(status)
+        m = FmuMessage(target.role, st, cat, text.strip())
+        target.messages.append(m)
+        sink.append(m)
+        flog = logging.getLogger(f"master.fmu.{target.role}")
+        level = _LEVEL[st] if 0 <= st < len(_LEVEL) else logging.ERROR
+        flog.log(level, "[%s] %s", _STATUS[st] if 0 <= st < 6 else st, m.message)
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(_logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    try:
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # pragma: no cover - proxy only formats printf-style messages
+        pass
+    inst._callbacks = cb  # keep alive as long as the instance
+    inst._logger_fn = _logger
+
+
+def _last_messages(inst: _Instance, n: int = 3) -> str:
+    bad = [m.message for m in inst.messages if m.status >= 1 and m.message]
+    if not bad:
+        bad = [m.message for m in inst.messages if m.message]
+    return " | ".join(bad[-n:])
+
+
+def _raw(inst: _Instance, name: str):
+    """A fresh ctypes pointer to FMI function `name`, without argtypes: the loop passes
+    every argument already converted (c_void_p, arrays, c_size_t, c_double), which saves
+    ctypes' per-argument conversion (about 0.6 us of a 3 us call, measured)."""
+    fn = inst.fmu.dll[name]  # __getitem__: not the object fmpy configured
+    fn.argtypes = None
+    fn.restype = ctypes.c_int
+    return fn
+
+
+def _resolve_calls(inst: _Instance, system: System, layout: _Layout) -> None:
+    """Pre-resolve value references and build ctypes arrays for gets and sets."""
+    fns = {name: _raw(inst, name) for name in (
+        "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger",
+        "fmi2SetBoolean", "fmi2DoStep")}
+    inst.comp = ctypes.c_void_p(inst.fmu.component)
+    inst.do_step = fns["fmi2DoStep"]
+    inst.h_c = ctypes.c_double(inst.h)
+    role, itf = inst.role, inst.itf
+    bufs = {"Real": (layout.real_idx, layout.rbuf_c), "Integer": (layout.int_idx, layout.ibuf_c),
+            "Boolean": (layout.int_idx, layout.ibuf_c)}
+    for typ, (buf_idx, buf_c) in bufs.items():
+        outs = [v for v in itf.variables.values() if v.causality == "output" and v.type == typ]
+        if not outs:
+            continue
+        idx = [buf_idx[f"{role}.{v.name}"] for v in outs]
+        # outputs of one type are contiguous in the buffer (appended in md order)
+        assert idx == list(range(idx[0], idx[0] + len(idx)))
+        vr = (ctypes.c_uint * len(outs))(*[v.vr for v in outs])
+        val = (_CT[typ] * len(outs)).from_buffer(buf_c, idx[0] * ctypes.sizeof(_CT[typ]))
+        inst.gets.append((fns[f"fmi2Get{typ}"], vr, ctypes.c_size_t(len(outs)), val))
+    for typ, (buf_idx, buf_c) in bufs.items():
+        cons = [con for con in system.connections if con.to_role == role
+                and itf.variables[con.to_var].type == typ]
+        if not cons:
+            continue
+        vr = (ctypes.c_uint * len(cons))(*[itf.variables[c.to_var].vr for c in cons])
+        val = (_CT[typ] * len(cons))()
+        plan = [(d, buf_c, buf_idx[f"{c.from_role}.{c.from_var}"]) for d, c in enumerate(cons)]
+        inst.sets.append((fns[f"fmi2Set{typ}"], vr, ctypes.c_size_t(len(cons)), val, plan))
+
+
+def _status_fail(inst: _Instance, st: int, what: str, t: float, stop_on_warning: bool) -> None:
+    inst.worst = max(inst.worst, st)
+    if st == 1 and not stop_on_warning:
+        return
+    name = _STATUS[st] if 0 <= st < len(_STATUS) else str(st)
+    raise _StepFailure(inst.role, f"{what} returned {name} at t={t:g} s", st)
+
+
+def _get_outputs(inst: _Instance, t: float) -> None:
+    """Every output of `inst` into the shared buffers (one call per type), during
+    initialisation (a Warning never stops there); the tick loop inlines the same code."""
+    for fn, vr, n, val in inst.gets:
+        st = fn(inst.comp, vr, n, val)
+        if st:
+            _status_fail(inst, st, "get outputs", t, False)
+
+
+def _set_inputs(inst: _Instance, t: float) -> None:
+    """Copy the connected outputs into `inst`'s inputs (one call per type), during
+    initialisation; the tick loop inlines the same code."""
+    for fn, vr, n, val, plan in inst.sets:
+        for d, src, s in plan:
+            val[d] = src[s]
+        st = fn(inst.comp, vr, n, val)
+        if st:
+            _status_fail(inst, st, "set inputs", t, False)
+
+
+def _cleanup(instances) -> None:
+    for inst in instances:
+        fmu = inst.fmu
+        try:
+            if fmu is not None and inst.instantiated:
+                if inst.worst < 3 and inst.initialized:
+                    try:
+                        fmu.terminate()
+                    except Exception as exc:
+                        log.warning("component '%s': terminate failed: %s", inst.role, exc)
+                if inst.worst < 4:
+                    fmu.freeInstance()
+        except Exception as exc:
+            log.warning("component '%s': cleanup failed: %s", inst.role, exc)
+        finally:
+            if inst.unzipdir:
+                shutil.rmtree(inst.unzipdir, ignore_errors=True)

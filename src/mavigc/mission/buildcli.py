@@ -1,0 +1,103 @@
+"""The `build` sub-command (same code as `build_fmus.py`): every registered component.
+
+The pythonfmu build of each component (`SPECS`, from `mavigc.registry`); `--native` builds
+the native C FMUs of the components that have native C (`NATIVE`; no Python at run time,
+see src/mavigc/fmi/native/) instead, by default into fmus/native.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+
+from mavigc.fmi.build import FmuSpec, build_fmu
+from mavigc.fmi.errors import FmuBuildError, InputError
+from mavigc.fmi.native.build import NativeSpec
+from mavigc.registry import components
+
+__all__ = ["NATIVE", "SPECS", "add_arguments_build", "build_all", "run_build"]
+
+SPECS: dict[str, FmuSpec] = {u.model_name: u.fmu_spec() for u in components().values()}
+"""FMU name (modelIdentifier) -> pythonfmu build spec."""
+
+NATIVE: dict[str, NativeSpec] = {u.model_name: u.native_spec() for u in components().values()
+                                 if u.native is not None}
+"""FMU name -> native build spec, for the components with native C."""
+
+
+def build_all(out_dir: str | Path, names: Iterable[str] | None = None) -> list[Path]:
+    """Build the FMUs `names` (default: all of SPECS) into `out_dir`; return their paths.
+
+    Raises:
+        InputError: an unknown FMU name.
+        FmuBuildError: a slave module/class does not exist yet, or a build fails.
+    """
+    names = list(SPECS) if names is None else list(names)
+    unknown = [n for n in names if n not in SPECS]
+    if unknown:
+        raise InputError(f"unknown FMU name(s) {unknown}; known: {sorted(SPECS)}")
+    return [build_fmu(SPECS[name], out_dir) for name in names]
+
+
+class _DefaultOut(str):
+    """The --out default ("fmus"), told apart from an explicit --out fmus."""
+
+
+NATIVE_OUT = "fmus/native"
+"""Where `--native` builds by default."""
+
+
+def add_arguments_build(parser: argparse.ArgumentParser) -> None:
+    """Arguments of `mav-igc build` / `build_fmus.py`."""
+    parser.add_argument("--out", metavar="DIR", default=_DefaultOut("fmus"),
+                        help="output folder for the .fmu files (default: fmus; with "
+                             f"--native: {NATIVE_OUT})")
+    parser.add_argument("--only", metavar="NAME", nargs="+", choices=sorted(SPECS),
+                        help="build only these FMUs")
+    parser.add_argument("--native", action="store_true",
+                        help="build the native C FMUs (no Python at run time) instead of "
+                             "the pythonfmu ones")
+
+
+def run_build(args: argparse.Namespace) -> int:
+    """Build each FMU, printing one line per FMU: name, path, size [kB].
+
+    A failing FMU is reported on stderr in one line and the others are still built,
+    so one unfinished component does not block the rest. Exit code 1 if any failed.
+    """
+    from mavigc.fmi.paths import check_dir_out
+
+    native = getattr(args, "native", False)
+    out = args.out
+    if native:
+        from mavigc.fmi.native.build import build_native_fmu
+
+        if isinstance(out, _DefaultOut):
+            out = NATIVE_OUT
+        names = args.only or list(NATIVE)
+        missing = [n for n in names if n not in NATIVE]
+        if missing:
+            raise InputError(f"no native build of {', '.join(missing)} (native FMUs: "
+                             f"{', '.join(NATIVE)}); build those without --native")
+
+        def build_one(name):
+            return build_native_fmu(NATIVE[name], out)
+    else:
+        names = args.only or list(SPECS)
+
+        def build_one(name):
+            (path,) = build_all(out, [name])
+            return path
+    check_dir_out(out)
+    failed = []
+    for name in names:
+        try:
+            path = build_one(name)
+        except FmuBuildError as exc:
+            failed.append(name)
+            print(f"{name:<20} FAILED: {exc}", file=sys.stderr)
+            continue
+        print(f"{name:<20} {path}  {path.stat().st_size / 1024:.0f} kB")
+    return 1 if failed else 0

@@ -1,0 +1,211 @@
+"""The `mav-igc` command line.
+
+Every sub-command lives in the mission package (`mission.*cli`, `mission.campaign.cli`,
+`mission.ssp`; `build` in fmikit) and is imported lazily, so
+`mav-igc run` does not import the synthesis stack (cvxpy) and `mav-igc trim`
+does not import fmpy.
+
+Exit codes: 0 success, 1 a mission or check that ran but failed, 2 bad input
+(one line on stderr naming the file, key or variable; no traceback; a usage error too),
+130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM (`master.interrupt`). A closed
+standard output (`| head`) ends the output, not the command: its exit code stays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import errno
+import importlib
+import logging
+import os
+import sys
+
+from mavigc.fmi.errors import InputError
+
+__all__ = ["main", "console_main"]
+
+# sub-command -> (module, function that adds arguments, function that runs)
+_COMMANDS: dict[str, tuple[str, str]] = {
+    "trim": ("mavigc.mission.plantcli",
+             "Trim the MAV (straight level flight or a steady climbing turn)."),
+    "modes": ("mavigc.mission.plantcli", "Linearise about a trim and name the modes, beside the "
+              "paper's table."),
+    "design": ("mavigc.mission.designcli", "Synthesise the IGC and roll-hold gains and screen them "
+               "on missions."),
+    "robustness": ("mavigc.mission.robustnesscli", "Fly the mission suite x stepping schemes x "
+                   "perturbed plants and print the table."),
+    "run": ("mavigc.mission.runcli", "Run a scenario file through the three FMUs."),
+    "export-ssp": ("mavigc.mission.ssp", "Export a scenario as an SSP 1.0 package."),
+    "campaign": ("mavigc.mission.campaign.cli", "Run a Monte Carlo campaign of dispersed scenarios "
+                 "(local cores or a Dask cluster)."),
+    "build": ("mavigc.mission.buildcli", "Build the FMUs (same code as build_fmus.py)."),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """A usage error is one line (the program and what is wrong), exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class _PipeSafe:
+    """sys.stdout that survives a closed pipe (`mav-igc modes | head`): the first write
+    that fails sends the rest to /dev/null, and the command goes on to its own exit
+    code (a failure stays a failure)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.broken = False
+
+    def _broke(self) -> None:
+        self.broken = True
+        try:  # what is still buffered for the dead pipe goes nowhere, quietly, at exit too
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, self._stream.fileno())
+            os.close(null)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text):
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._broke()
+        return len(text)
+
+    def flush(self):
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._broke()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+#: OSError numbers that mean a path we were given cannot be used (exit 2, bad input)
+_PATH_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, errno.EACCES,
+                errno.EPERM, errno.EROFS, errno.ELOOP, errno.EEXIST}
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="mav-igc",
+        description=("Integrated guidance and control of a 150 mm MAV as FMI co-simulation "
+                     "components."),
+    )
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="debug logging (every log record, with its level and logger)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                                parser_class=_Parser)
+    for name, (module, help_text) in _COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module, _name=name)
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:  # a component not installed / not built yet
+            p.set_defaults(_missing=str(exc))
+            p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+            continue
+        getattr(mod, "add_arguments_" + name.replace("-", "_"))(p)
+    return parser
+
+
+class _PlainFormatter(logging.Formatter):
+    """`warning: text` for a person: no logger name; the level only when it is not INFO."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = super().format(record)
+        if record.levelno == logging.INFO:
+            return text
+        return f"{record.levelname.lower()}: {text}"
+
+
+def _logging(verbose: bool) -> None:
+    """Log lines a person reads: warnings and errors, plain (`warning: ...`); with -v every
+    record down to DEBUG, with its level and logger (`DEBUG master.engine: ...`). What a
+    command has to say (progress, results) it prints itself (`mission.progress`), so a log
+    of a run holds its result without logger noise."""
+    handler = logging.StreamHandler()
+    if verbose:
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    else:
+        handler.setFormatter(_PlainFormatter("%(message)s"))
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING,
+                        handlers=[handler])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    _logging(args.verbose)
+    if getattr(args, "_missing", None):
+        print(f"mav-igc {args._name}: error: not available ({args._missing})", file=sys.stderr)
+        return 1
+    from mavigc.cosim.interrupt import restore, signal_name, terminate_like_ctrl_c
+
+    old_term = terminate_like_ctrl_c()  # SIGTERM: an exception like Ctrl-C; cleanups run
+    mod = importlib.import_module(args._module)
+    run = getattr(mod, "run_" + args._name.replace("-", "_"))
+    stdout = sys.stdout
+    sys.stdout = _PipeSafe(stdout)
+    try:
+        code = int(run(args) or 0)
+    except InputError as exc:
+        print(f"mav-igc {args._name}: error: {exc}", file=sys.stderr)
+        code = 2
+    except BrokenPipeError:  # a pipe other than our stdout: nothing more to deliver
+        code = 1
+    except OSError as exc:  # a path the checks did not foresee: still one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"mav-igc {args._name}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        code = 2 if exc.errno in _PATH_ERRNOS else 1
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (master.interrupt.Interrupted)
+        signum = getattr(exc, "signum", 2)
+        print(f"mav-igc {args._name}: interrupted by {signal_name(signum)}", file=sys.stderr)
+        code = 128 + signum
+    finally:
+        sys.stdout.flush()
+        sys.stdout = stdout
+        restore(old_term)
+    return code
+
+
+def console_main() -> None:
+    """The `mav-igc` executable: `main`, then exit with its code.
+
+    Once a pythonfmu FMU was loaded, the process ends with os._exit after flushing:
+    pythonfmu 0.7.0's exit-time finalizer reads memory a static destructor freed just
+    before. Whether that aborts depends on the heap ("corrupted double-linked list",
+    SIGABRT, or a segfault after an fmi2Fatal) and would replace our exit code after all
+    results were written: measured with fmpy.simulate_fmu on MavPlant.fmu, 7 of 30 runs
+    aborted, 0 of 30 with os._exit (docs/interop.md). Nothing of ours needs the C exit
+    handlers. In-process callers (tests) use `main` and never reach this.
+    """
+    try:
+        code = main()
+    except SystemExit as exc:  # argparse: --help (0), a usage error (2)
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except BaseException:  # a bug: show it, then exit like any failure
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    if sys.modules.get("mavigc.cosim.engine") is not None or sys.modules.get("pythonfmu"):
+        import os
+
+        logging.shutdown()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                pass  # a closed pipe (`| head`): nothing more to deliver
+        os._exit(code)
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    console_main()

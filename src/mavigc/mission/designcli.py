@@ -1,0 +1,204 @@
+"""`mav-igc design`: synthesise the IGC gain and the roll-hold gain, screen them, write them.
+
+The design is the robust synthesis on the loop that flies (src/mavigc/components/igc/README.md,
+"Robust design"): the robust index search, the paper's LMI stage, then the acceptance
+screen: the exact linear checks (`designer.linear_acceptance`) and the missions of
+`mission.robustness.screen` under Gauss-Seidel and Jacobi stepping, nominal and
+perturbed. A pair that fails is never written; the next search candidate is tried (at most
+`--attempts`), deterministically. cvxpy and scipy.optimize are imported lazily inside
+`run_design`, so `mav-igc run` never loads them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from mavigc.fmi.errors import InputError
+from mavigc.mission.cliargs import finite_arg, seed_arg
+
+__all__ = ["add_arguments_design", "run_design"]
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments_design(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true",
+                   help="reduced case set, no LMI refinement, short mission screen (for tests)")
+    p.add_argument("--seed", type=seed_arg("--seed"), default=1,
+                   help="search seed (default 1; deterministic)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="IGC gain file (default: results/design/igc_gain.json; the packaged "
+                        "gains are src/mavigc/components/igc/data/igc_gain.json, overwrite "
+                        "them on purpose)")
+    p.add_argument("--rollhold-out", default=None, metavar="FILE",
+                   help="roll-hold gain file (default: next to --out, rollhold_gain.json)")
+    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=8.0, metavar="V",
+                   help="design-point airspeed [m/s] (default 8, the paper's)")
+    p.add_argument("--turn-rate", type=finite_arg("--turn-rate"), default=0.8, metavar="R",
+                   help="design-point turn rate [rad/s] (default 0.8, the paper's)")
+    p.add_argument("--climb-rate", type=finite_arg("--climb-rate"), default=1.0, metavar="C",
+                   help="design-point climb rate [m/s] (default 1, the paper's)")
+    p.add_argument("--nav-constant", type=finite_arg("--nav-constant"), default=3.0, metavar="N",
+                   help="PPN navigation constant N (default 3, the paper's)")
+    p.add_argument("--outputs", choices=("va", "paper"), default="va",
+                   help="measured outputs: 'va' the paper's seven plus the airspeed (default, "
+                        "a documented departure), 'paper' the paper's seven")
+    p.add_argument("--reference-range", type=finite_arg("--reference-range"), default=40.0,
+                   metavar="R0", help="r0 of the law's range scaling of d [m] (default 40)")
+    p.add_argument("--chi-source", choices=("course", "heading"), default="course",
+                   help="the supervisor's course the guidance row is built for (default "
+                        "course over ground; 'heading' is the paper's chi ~ psi)")
+    p.add_argument("--attempts", type=int, default=3,
+                   help="search candidates tried before giving up (default 3)")
+    p.add_argument("--params", default=None, metavar="FILE",
+                   help="plant data file (default: the packaged mav150.toml)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress on stderr (the result lines only)")
+
+
+#: default output: a results folder, never the packaged gains (regenerate those on purpose
+#: with --out src/mavigc/components/igc/data/igc_gain.json, then re-run the missions and make test)
+_DEFAULT_OUT = Path("results") / "design" / "igc_gain.json"
+
+
+def run_design(args) -> int:
+    from mavigc.components.igc import (
+        designer,  # heavy: scipy.optimize, cvxpy (lazily in synthesis)
+    )
+    from mavigc.components.igc.gains import GainFileError, load_gain_file, save_gain_file
+    from mavigc.components.igc.synthesis import DesignError
+    from mavigc.components.plant.trim import TrimError
+    from mavigc.fmi.paths import check_file_out
+    from mavigc.mission.progress import Console
+    from mavigc.mission.robustness import screen, screen_cases
+
+    if args.nav_constant < 2:
+        raise InputError(f"--nav-constant must be >= 2 (PPN), got {args.nav_constant}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.attempts < 1:
+        raise InputError(f"--attempts must be >= 1, got {args.attempts}")
+    if not args.reference_range > 0:
+        raise InputError(f"--reference-range must be > 0 m, got {args.reference_range}")
+    params = None
+    if args.params:
+        from mavigc.components.plant.params import load_params
+
+        params = load_params(args.params)
+    out = check_file_out(Path(args.out) if args.out else _DEFAULT_OUT)
+    rh_out = check_file_out(Path(args.rollhold_out) if args.rollhold_out
+                            else out.with_name("rollhold_gain.json"), "--rollhold-out")
+    point = (args.airspeed, args.turn_rate, args.climb_rate)
+    try:  # a point that cannot be trimmed is bad input: say so before any work
+        from mavigc.components.plant.params import load_params as _load
+        from mavigc.components.plant.trim import trim as _trim
+
+        _trim(params if params is not None else _load(), *point)
+    except TrimError as exc:
+        raise InputError(f"design point {point}: {exc}") from None
+    spec = designer.DesignSpec(outputs=args.outputs, reference_range=args.reference_range,
+                               chi_source=args.chi_source, nav_constant=args.nav_constant)
+    t0 = time.perf_counter()
+    reasons = []
+    previous = None
+    ui = Console(quiet=getattr(args, "quiet", False))
+    n_screen = len(screen_cases((), args.quick))
+    ui.begin("design" + (" --quick" if args.quick else ""), stages=None,
+             expected_s=40.0 if args.quick else 150.0,
+             note=f"per candidate: IGC gain, roll-hold gain, {n_screen} screening flights")
+    for attempt in range(args.attempts):
+        try:
+            with ui.stage(f"candidate {attempt}: IGC gain (robust search, LMI)", None,
+                          "start") as st:
+                doc, _ = designer.design_igc_robust(
+                    params, spec, args.seed, args.quick, point, candidate=attempt,
+                    on_start=lambda k, J, st=st: st.advance(index=f"{J:.2e}"))
+            with ui.stage(f"candidate {attempt}: roll-hold gain", None, "start") as st:
+                rdoc, _ = designer.design_rollhold_robust(
+                    params, spec, args.seed, args.quick, candidate=attempt,
+                    on_start=lambda k, J, st=st: st.advance(index=f"{J:.2e}"))
+        except TrimError as exc:
+            raise InputError(f"design point {point}: {exc}") from None
+        except DesignError as exc:
+            reasons.append(str(exc))
+            break  # no further candidates exist
+        pair = (doc["F"].tobytes() if hasattr(doc["F"], "tobytes") else str(doc["F"]),
+                rdoc["F"].tobytes() if hasattr(rdoc["F"], "tobytes") else str(rdoc["F"]))
+        if pair == previous:
+            reasons.append(f"candidate {attempt}: no further candidates (the search found "
+                           "no other gain pair meeting its targets)")
+            break
+        previous = pair
+        fails = designer.linear_acceptance(doc) + designer.linear_acceptance(rdoc)
+        with tempfile.TemporaryDirectory() as tmp:
+            gi, gr = Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json"
+            save_gain_file(gi, doc)
+            save_gain_file(gr, rdoc)
+            try:
+                load_gain_file(gi, "igc")
+                load_gain_file(gr, "rollhold")
+            except GainFileError as exc:
+                fails.append(f"gain-file check: {str(exc).split(': ', 1)[-1]}")
+            sc = {"passed": False, "flights": 0, "failures": []}
+            if not fails:
+                with ui.stage(f"candidate {attempt}: mission screen", n_screen,
+                              "flight") as st:
+                    sc = screen(gi, gr, quick=args.quick, param_file=args.params or "",
+                                chi_source=args.chi_source,
+                                progress=lambda done, total, flight, st=st: st.advance())
+                    st.finish(f"{sc['flights'] - len(sc['failures'])} of {sc['flights']} "
+                              "complete")
+                fails += sc["failures"]
+            if not fails:
+                for d in (doc, rdoc):
+                    d["acceptance"] = {"linear": "passed", "missions": {
+                        "flights": sc["flights"], "failures": 0, "quick": args.quick,
+                        "note": "mission.robustness.screen: SCREEN_MISSIONS x "
+                                "{Gauss-Seidel, Jacobi} x {nominal, SCREEN_PERTURBATIONS}"},
+                        "attempt": attempt}
+                    d["design_time_total_s"] = time.perf_counter() - t0
+                save_gain_file(out, doc)
+                save_gain_file(rh_out, rdoc)
+                _print(doc, rdoc, out, rh_out, point, attempt, time.perf_counter() - t0, sc)
+                return 0
+        reasons.append(f"candidate {attempt}: " + "; ".join(fails[:3])
+                       + (f" (+{len(fails) - 3} more)" if len(fails) > 3 else ""))
+        print(f"mav-igc design: candidate {attempt} rejected: {reasons[-1]}", file=sys.stderr)
+    print(f"mav-igc design: failed (seed {args.seed}): {' | '.join(reasons)}; nothing "
+          f"written to {out}; try another --seed", file=sys.stderr)
+    return 1
+
+
+def _mode(m: dict) -> str:
+    """'36.6 rad/s zeta 0.475' for an oscillatory mode, its real pole(s) otherwise."""
+    if m.get("wn") is not None and math.isfinite(m["wn"]):
+        return f"{m['wn']:.1f} rad/s zeta {m['zeta']:.3f}"
+    poles = [p for p in (m.get("poles") or ([[m["pole"], 0.0]] if m.get("pole") is not None
+                                            else [])) if math.isfinite(p[0])]
+    return ("real pole(s) " + ", ".join(f"{p[0]:.2f} 1/s" for p in poles)) if poles \
+        else "not identified"
+
+
+def _print(doc, rdoc, out, rh_out, point, attempt, wall, sc) -> None:
+    for d, path, what in ((doc, out, "IGC"), (rdoc, rh_out, "roll-hold")):
+        m = d["modes"]
+        mg = d["margins"]
+        print(f"{what} gain -> {path}  (outputs {len(d['outputs'])}, gamma {d['gamma']:.4f}, "
+              f"sweep {d['gamma_sweep']:.4f}, {d['status']}, robust index "
+              f"{d['robust']['index']:.2e})")
+        print(f"  short period {_mode(m['short_period'])}; Dutch roll "
+              f"{_mode(m['dutch_roll'])}")
+        for pt, v in mg.items():
+            print(f"  margins at {pt}: " + ", ".join(
+                f"{c} +-{v[c]['gain_db']:.1f} dB/+-{v[c]['phase_deg']:.0f} deg"
+                for c in ("elevator", "rudder", "thrust", "all"))
+                + f"; delay {v['delay_samples']:.2f} samples")
+    print(f"accepted: candidate {attempt}, {sc['flights']} screening flights (Gauss-Seidel and "
+          f"Jacobi, nominal and perturbed) all complete; design point {point}; "
+          f"{wall:.0f} s")

@@ -1,0 +1,414 @@
+"""PNG plots of a mission run, laid out like the paper's figures (section V).
+
+Each plot answers one question; its title says the mission's outcome (right, green when
+complete, red otherwise) and a run that did not complete has a red line where it ended.
+
+xy.png          Where did it fly? Ground track (east horizontal, north vertical, equal
+                aspect) coloured by the supervisor's mode (IGC / roll-hold), the planned
+                legs, the start with its initial heading, the waypoints (coincident ones
+                share one label, e.g. "0, 6") with their r_t circles and reach times, where
+                each waypoint was reached and where the mode switched, and where a failed
+                run ended.
+miss_rho.png    Is the guidance converging? Miss distance d [m] and rho [deg] with the
+                +-rho_switch band; roll-hold periods shaded, waypoint events marked.
+states.png      Is the attitude sane? Bank phi with phi_ref (the roll-hold holds it),
+                pitch theta, heading psi (wrapped to one turn, compass ticks; the bearing
+                to the active waypoint beside it) and the body rates.
+inputs.png      Are the controls within their limits? Elevator / rudder [deg], thrust [N]
+                with the command and the limits (share of time at a limit in the legend);
+                airspeed with the stall line.
+altitude.png    Is the altitude held? h [m] and h_ref (one value, or one per waypoint);
+                the ground-contact line when the run came near it.
+A panel whose signals were not recorded is left out. Matplotlib's Agg backend only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mavigc.cosim.result import short_reason
+
+__all__ = ["PlotContext", "make_plots", "wrap_deg", "heading_cut", "waypoint_labels"]
+
+_OK, _BAD, _HOLD = "#2ca02c", "#d62728", "#ff7f0e"
+_PATH = "#1f77b4"
+
+
+@dataclass(frozen=True)
+class PlotContext:
+    """What the plots draw besides the signals, from the mission that flew (not copies).
+
+    waypoints: ((north, east), ...) [m]; r_t: reach radius [m] or None.
+    limits: {"elevator": (lo, hi) [rad], "rudder": (lo, hi) [rad], "thrust": (lo, hi) [N]}
+        of the plant that flew (its data file); empty: none drawn.
+    stall_speed [m/s] (the scenario's stop condition), rho_switch [rad] (the supervisor's),
+    h_ref [m]: one altitude, or one per waypoint (drawn as the active waypoint's), or None.
+    min_altitude [m]: the ground-contact stop (drawn when the run came within 5 m of it).
+    """
+
+    waypoints: tuple = ()
+    r_t: float | None = None
+    limits: dict | None = None
+    stall_speed: float | None = None
+    rho_switch: float | None = None
+    h_ref: float | Sequence[float] | None = None
+    min_altitude: float | None = None
+
+
+def wrap_deg(x_deg, low: float = -180.0) -> np.ndarray:
+    """Angles [deg] wrapped into [low, low + 360)."""
+    return np.mod(np.asarray(x_deg, dtype=float) - low, 360.0) + low
+
+
+def heading_cut(psi_deg) -> float:
+    """Where to cut the heading circle [deg]: 0 (a compass, 0-360) unless the heading
+    dwells near north and would cross it over and over; then the multiple of 15 deg it
+    crosses least (a turn, not a leg it flies along, takes the wrap)."""
+    psi = np.asarray(psi_deg, dtype=float)
+    psi = psi[np.isfinite(psi)]
+    if len(psi) < 2:
+        return 0.0
+    counts = {float(c): int(np.sum(np.abs(np.diff(wrap_deg(psi, c))) > 180.0))
+              for c in np.arange(0.0, 360.0, 15.0)}
+    least = min(counts.values())
+    if counts[0.0] <= least + 2:
+        return 0.0
+    return min(counts, key=lambda c: (counts[c], c))
+
+
+def _broken(y: np.ndarray, jump: float = 180.0) -> np.ndarray:
+    """y with NaN inserted where it wraps (no vertical line across the plot)."""
+    y = np.asarray(y, dtype=float).copy()
+    k = np.nonzero(np.abs(np.diff(y)) > jump)[0]
+    y[k + 1] = np.nan
+    return y
+
+
+def _outcome(summary: dict) -> tuple[str, str]:
+    """(text, colour) of the mission's outcome, for the titles."""
+    wps = summary.get("waypoints") or []
+    n_ok = sum(w["status"] in ("reached", "infeasible") for w in wps)
+    status = summary.get("status", "")
+    if status == "complete":
+        return (f"COMPLETE: {n_ok} of {len(wps)} waypoints in "
+                f"{summary.get('sim_time_s', 0):.1f} s", _OK)
+    return (f"{status.upper()}: {short_reason(summary.get('reason', ''))}; "
+            f"{n_ok} of {len(wps)} waypoints", _BAD)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) index pairs of the True runs of mask (end exclusive)."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.diff(m.astype(int))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0], strict=True))
+
+
+def waypoint_labels(waypoints, statuses) -> list[tuple[float, float, list[int], str]]:
+    """One label per waypoint position: (north, east, indices, text). Coincident waypoints
+    share it, one line each: "index: time reached", or "index: status [time]"."""
+    status_of = {w["index"]: w for w in statuses}
+    by_pos: dict[tuple[float, float], list[int]] = {}
+    for i, (wn, we) in enumerate(waypoints):
+        by_pos.setdefault((float(wn), float(we)), []).append(i)
+    out = []
+    for (wn, we), idx in by_pos.items():
+        lines = []
+        for i in idx:
+            w = status_of.get(i, {})
+            st, tt = w.get("status", "pending"), w.get("time_s")
+            when = "" if tt is None else f" {tt:.1f} s"
+            lines.append(f"{i}:{when}" if st == "reached" else f"{i}: {st}{when}")
+        out.append((wn, we, idx, "\n".join(lines)))
+    return out
+
+
+def _label_side(start, wps: np.ndarray, i: int, centre: np.ndarray) -> np.ndarray:
+    """Unit (north, east) direction from waypoint i to its label: across the route, on the
+    side of the waypoints' centre (inside a closed route), else on the right of travel."""
+    prev = np.asarray(start, dtype=float) if i == 0 else wps[i - 1]
+    nxt = wps[i + 1] if i + 1 < len(wps) else wps[i]
+    tang = nxt - prev
+    if float(np.hypot(*tang)) < 1e-9:
+        tang = wps[i] - prev
+    if float(np.hypot(*tang)) < 1e-9:
+        return np.array([1.0, 1.0]) / np.sqrt(2.0)
+    tang = tang / np.hypot(*tang)
+    right = np.array([-tang[1], tang[0]])  # (north, east) of travel rotated clockwise
+    inward = centre - wps[i]
+    if float(np.hypot(*inward)) > 1e-6 and abs(float(np.dot(inward, right))) > 1e-6:
+        return right if np.dot(inward, right) > 0 else -right
+    return right
+
+
+def make_plots(out: Path, result, summary, context: PlotContext | None = None) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    ctx = context or PlotContext()
+    waypoints, r_t = tuple(ctx.waypoints or ()), ctx.r_t
+    limits = ctx.limits or {}
+    t = np.asarray(result.time, dtype=float)
+    deg = np.rad2deg
+    name = summary.get("scenario", "")
+    outcome, outcome_color = _outcome(summary)
+    complete = summary.get("status") == "complete"
+    t_end = float(t[-1]) if len(t) else 0.0
+    end_label = None if complete else short_reason(summary.get("reason", ""))
+    sig = {c: np.asarray(result.data[:, j], dtype=float) for j, c in enumerate(result.columns)}
+    mode = sig.get("supervisor.mode")
+    hold_runs = _runs(mode == 1) if mode is not None else []
+    events = [(w["time_s"], w["index"], w["status"]) for w in summary.get("waypoints", [])
+              if w.get("time_s") is not None]
+    written: list[Path] = []
+
+    with_top: set[int] = set()  # axes with the waypoint index on a top axis
+
+    def titles(ax, what):
+        pad = 14 if id(ax) in with_top else 6
+        ax.set_title(f"{name}: {what}", loc="left", fontsize=10, pad=pad)
+        ax.set_title(outcome, loc="right", fontsize=8, color=outcome_color, pad=pad)
+
+    def save(fig, fname):
+        fig.tight_layout()
+        p = Path(out) / fname
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        written.append(p)
+
+    def time_marks(axes, label_top=True, hold=True):
+        """Roll-hold shading, waypoint events (labelled on the top axis), the end."""
+        for j, a in enumerate(axes):
+            if hold:
+                for s, e in hold_runs:
+                    a.axvspan(t[s], t[min(e, len(t) - 1)], color=_HOLD, alpha=0.12, lw=0,
+                              label="roll-hold mode" if j == 0 and (s, e) == hold_runs[0]
+                              else None)
+            for te, _i, _st in events:
+                a.axvline(te, color="0.45", lw=0.6, ls=":")
+            if label_top and j == 0 and events:  # the waypoint index on a top axis
+                top = a.secondary_xaxis("top")
+                top.set_xticks([te for te, _i, _st in events],
+                               [f"{i}" if st == "reached" else f"{i} {st}"
+                                for _te, i, st in events], fontsize=7, color="0.3")
+                top.tick_params(length=2, pad=1)
+                with_top.add(id(a))
+                a.plot([], [], ls=":", color="0.45", lw=0.8,
+                       label="waypoint event (index above)")
+            if end_label:
+                a.axvline(t_end, color=_BAD, lw=1.2, label=end_label if j == 0 else None)
+
+    # ---- xy: where did it fly? ---------------------------------------------------------
+    if "plant.north" in sig and "plant.east" in sig and len(t):
+        north, east = sig["plant.north"], sig["plant.east"]
+        fig, ax = plt.subplots(figsize=(9.5, 6.2))
+        handles = []
+        if mode is not None:
+            for value, color, label in ((0, _PATH, "flown, IGC mode"),
+                                        (1, _HOLD, "flown, roll-hold mode")):
+                sel = mode == value
+                sel = sel | np.concatenate([[False], sel[:-1]])  # join at the switches
+                if sel.any():
+                    ax.plot(np.where(sel, east, np.nan), np.where(sel, north, np.nan),
+                            "-", color=color, lw=1.5, label=label)
+            sw = np.nonzero(np.diff(mode) != 0)[0] + 1
+            if len(sw):
+                ax.plot(east[sw], north[sw], "D", ms=4, mfc="white", mec="k", mew=0.8,
+                        label=f"mode switch ({len(sw)})", zorder=4)
+        else:
+            ax.plot(east, north, "-", color=_PATH, lw=1.5, label="flown")
+        start = (north[0], east[0])
+        if waypoints:
+            legs = np.array([start, *waypoints], dtype=float)
+            ax.plot(legs[:, 1], legs[:, 0], "--", color="0.55", lw=0.9, zorder=1,
+                    label="planned legs (start, then 0, 1, ...)")
+        wp_arr = np.array(waypoints, dtype=float) if waypoints else np.zeros((0, 2))
+        centre = wp_arr.mean(axis=0) if len(wp_arr) else np.zeros(2)
+        span = max(float(np.ptp(east)), float(np.ptp(north)),
+                   float(np.ptp(wp_arr[:, 1])) if len(wp_arr) else 0.0,
+                   float(np.ptp(wp_arr[:, 0])) if len(wp_arr) else 0.0, 1.0)
+        # waypoints: one marker and one label per position (rectangle: "0: 9.0 s / 6: ...")
+        for wn, we, idx, text in waypoint_labels(waypoints, summary.get("waypoints", [])):
+            ax.plot(we, wn, "o", mfc="none", mec=_BAD, ms=7, mew=1.2, zorder=5)
+            if r_t:
+                ax.add_patch(plt.Circle((we, wn), r_t, color=_BAD, fill=False, ls=":",
+                                        lw=0.9))
+            dn, de = _label_side(start, wp_arr, idx[0], centre)
+            off = (r_t or 0.02 * span) + 0.015 * span
+            ax.annotate(text, (we + de * off, wn + dn * off), fontsize=8,
+                        ha="center" if abs(de) < 0.4 else ("left" if de > 0 else "right"),
+                        va="center" if abs(dn) < 0.4 else ("bottom" if dn > 0 else "top"),
+                        bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7",
+                              "alpha": 0.85}, zorder=6)
+        # where each waypoint event happened (the MAV's position then)
+        kinds = {"reached": ("o", _OK, "reached here"), "infeasible": ("s", _HOLD,
+                                                                       "declared infeasible"),
+                 "missed": ("X", _BAD, "missed here")}
+        for kind, (mk, color, label) in kinds.items():
+            ts = [te for te, _i, st in events if st == kind]
+            if ts:
+                k = np.clip(np.searchsorted(t, ts), 0, len(t) - 1)
+                ax.plot(east[k], north[k], mk, color=color, ms=6, mec="k", mew=0.5,
+                        zorder=7, label=f"waypoint {label} ({len(ts)})")
+        # start and initial heading
+        psi0 = float(sig["plant.psi"][0]) if "plant.psi" in sig else None
+        ax.plot(start[1], start[0], "s", color="k", ms=7, zorder=7,
+                label="start" + ("" if psi0 is None else
+                                 f", heading {wrap_deg(deg(psi0), 0.0):.0f} deg"))
+        if psi0 is not None:
+            arrow = 0.08 * span
+            ax.annotate("", (start[1] + arrow * np.sin(psi0), start[0] + arrow * np.cos(psi0)),
+                        (start[1], start[0]), zorder=7,
+                        arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5})
+        if end_label:
+            ax.plot(east[-1], north[-1], "X", color=_BAD, ms=11, mec="k", mew=0.8, zorder=8,
+                    label=f"end: {end_label}")
+        if r_t:
+            handles.append(Line2D([], [], ls="none", marker="o", ms=13, mfc="none", mec=_BAD,
+                                  mew=0.9, label=f"reach radius r_t = {r_t:g} m"))
+        h, lab = ax.get_legend_handles_labels()
+        wp_handle = Line2D([], [], ls="none", marker="o", ms=7, mfc="none", mec=_BAD, mew=1.2,
+                           label="waypoint  (label: index: time reached)")
+        ax.legend(h + [wp_handle] + handles, lab + [wp_handle.get_label()]
+                  + [x.get_label() for x in handles], loc="upper left",
+                  bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.margins(0.06)
+        ax.set_xlabel("east [m]")
+        ax.set_ylabel("north [m]")
+        titles(ax, "ground track")
+        ax.grid(True, alpha=0.3)
+        save(fig, "xy.png")
+
+    # ---- miss distance and rho: is the guidance converging? -----------------------------
+    if "supervisor.miss_distance" in sig and "supervisor.rho" in sig:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        a1.plot(t, sig["supervisor.miss_distance"], "-", color=_PATH, lw=1.2,
+                label="miss distance d")
+        a1.axhline(0.0, color="k", lw=0.6)
+        a1.set_ylabel("miss distance d [m]\n(> 0: waypoint to the right)")
+        a1.grid(True, alpha=0.3)
+        a2.plot(t, deg(sig["supervisor.rho"]), "-", color=_PATH, lw=1.2, label="rho")
+        if ctx.rho_switch is not None:
+            sw = float(np.rad2deg(ctx.rho_switch))
+            a2.axhspan(-sw, sw, color=_OK, alpha=0.1,
+                       label=f"|rho| <= {sw:g} deg: IGC mode")
+        a2.set_ylabel("rho: line of sight to the\nwaypoint vs velocity [deg]")
+        a2.set_xlabel("time [s]")
+        a2.grid(True, alpha=0.3)
+        time_marks((a1, a2))
+        a1.legend(loc="best", fontsize=8)
+        a2.legend(loc="best", fontsize=8)
+        titles(a1, "miss distance and line-of-sight angle")
+        save(fig, "miss_rho.png")
+
+    # ---- states: is the attitude sane? ---------------------------------------------------
+    if all(f"plant.{n}" in sig for n in ("phi", "theta", "psi", "p", "q", "r")):
+        fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True,
+                               gridspec_kw={"height_ratios": [1.2, 0.8, 1.0, 1.0]})
+        phi = wrap_deg(deg(sig["plant.phi"]))
+        ax[0].plot(t, _broken(phi), "-", color=_PATH, lw=1.2, label="bank phi")
+        if "supervisor.phi_ref" in sig:
+            ax[0].plot(t, deg(sig["supervisor.phi_ref"]), "--", color="k", lw=0.9,
+                       label="phi_ref (roll-hold reference)")
+        ax[0].set_ylabel("bank phi [deg]")
+        theta = wrap_deg(deg(sig["plant.theta"]))
+        ax[1].plot(t, _broken(theta), "-", color=_PATH, lw=1.2, label="pitch theta")
+        ax[1].set_ylabel("pitch theta [deg]")
+        psi = deg(sig["plant.psi"])
+        cut = heading_cut(psi)
+        ax[2].plot(t, _broken(wrap_deg(psi, cut)), "-", color=_PATH, lw=1.2,
+                   label="heading psi")
+        if "supervisor.rho" in sig:
+            los = psi + deg(sig["supervisor.rho"])
+            ax[2].plot(t, _broken(wrap_deg(los, cut)), "--", color="0.4", lw=0.9,
+                       label="bearing to the active waypoint (psi + rho)")
+        shown = wrap_deg(psi, cut)
+        shown = shown[np.isfinite(shown)]
+        lo, hi = (float(shown.min()), float(shown.max())) if len(shown) else (cut, cut + 360)
+        if hi - lo < 150.0:  # a course held within a sector: zoom on it
+            pad = max(10.0, 0.15 * (hi - lo))
+            ax[2].set_ylim(lo - pad, hi + pad)
+        else:  # the whole compass
+            ticks = np.arange(np.ceil(cut / 90.0) * 90.0, cut + 360.0 + 1e-9, 90.0)
+            ax[2].set_yticks(ticks, [f"{v % 360:.0f} {'NESW'[int(v % 360) // 90]}"
+                                     for v in ticks])
+            ax[2].set_ylim(cut, cut + 360.0)
+        ax[2].set_ylabel("heading [deg from north]")
+        for n, c in (("p", "#1f77b4"), ("q", "#ff7f0e"), ("r", "#2ca02c")):
+            ax[3].plot(t, deg(sig[f"plant.{n}"]), "-", color=c, lw=1.0, label=n)
+        ax[3].set_ylabel("body rates [deg/s]")
+        ax[3].set_xlabel("time [s]")
+        time_marks(ax)
+        for a in ax:
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize=7, loc="best", ncol=2)
+        titles(ax[0], "attitude and body rates")
+        save(fig, "states.png")
+
+    # ---- inputs: are the controls within their limits? -----------------------------------
+    if all(f"plant.{n}" in sig for n in ("elevator", "rudder", "thrust", "airspeed")):
+        fig, ax = plt.subplots(4, 1, figsize=(9, 9.5), sharex=True)
+        sat_key = {"elevator": "plant.sat_time_elevator", "rudder": "plant.sat_time_rudder",
+                   "thrust": "plant.sat_time_thrust"}
+        for a, n, lim, unit, scale in (
+                (ax[0], "elevator", limits.get("elevator", ()), "deg", deg),
+                (ax[1], "rudder", limits.get("rudder", ()), "deg", deg),
+                (ax[2], "thrust", limits.get("thrust", ()), "N", lambda x: x)):
+            cmd = f"controller.{n}_cmd"
+            if cmd in sig:
+                a.plot(t, scale(sig[cmd]), "-", color="#9edae5", lw=1.6, label="commanded")
+            a.plot(t, scale(sig[f"plant.{n}"]), "-", color=_PATH, lw=1.0, label="actual")
+            frac = None
+            s = sig.get(sat_key[n])
+            if s is not None and t_end > 0:
+                frac = float(s[-1]) / t_end
+            for j, v in enumerate(lim):
+                lab = None
+                if j == 0:
+                    lab = "limit" + ("" if frac is None else
+                                     f" (at a limit {100 * frac:.1f} % of the time)")
+                a.axhline(scale(v), color=_BAD, ls="--", lw=0.8, label=lab)
+            a.set_ylabel(f"{n} [{unit}]")
+        ax[3].plot(t, sig["plant.airspeed"], "-", color=_PATH, lw=1.2, label="airspeed")
+        if ctx.stall_speed is not None:
+            ax[3].axhline(ctx.stall_speed, color=_BAD, ls="--", lw=0.8,
+                          label=f"stall {ctx.stall_speed:g} m/s")
+        ax[3].set_ylabel("airspeed [m/s]")
+        ax[3].set_xlabel("time [s]")
+        time_marks(ax, hold=False)
+        for a in ax:
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize=7, loc="best", ncol=3)
+        titles(ax[0], "control inputs and airspeed")
+        save(fig, "inputs.png")
+
+    # ---- altitude: is it held? -----------------------------------------------------------
+    if "plant.h" in sig:
+        fig, a = plt.subplots(figsize=(9, 3.8))
+        h = sig["plant.h"]
+        a.plot(t, h, "-", color=_PATH, lw=1.2, label="altitude h")
+        href = ctx.h_ref
+        if isinstance(href, (int, float)):
+            a.axhline(float(href), color="k", ls="--", lw=0.9, label=f"h_ref {href:g} m")
+        elif href is not None and len(href) and "supervisor.waypoint_index" in sig:
+            i = np.clip(sig["supervisor.waypoint_index"].astype(int), 0, len(href) - 1)
+            a.step(t, np.asarray(href, dtype=float)[i], "--", color="k", lw=0.9,
+                   where="post", label="h_ref of the active waypoint")
+        if ctx.min_altitude is not None and len(h) and np.nanmin(h) < ctx.min_altitude + 5:
+            a.axhline(ctx.min_altitude, color=_BAD, lw=0.8, ls="-.",
+                      label=f"ground contact stop (h <= {ctx.min_altitude:g} m)")
+        a.set_ylabel("altitude h [m]")
+        a.set_xlabel("time [s]")
+        time_marks([a], hold=False)
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7, loc="lower left")
+        titles(a, "altitude")
+        save(fig, "altitude.png")
+    return written
