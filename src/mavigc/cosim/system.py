@@ -440,8 +440,9 @@ def check_connections(system: System, interfaces: Mapping[str, Interface]) -> No
     """Refuse connections that cannot work; raise `ConnectionCheckError` on the first.
 
     Checks: both roles exist, both variable names exist, the source is an output and
-    the target an input, types are equal, units are equal (None == None), and no
-    input is fed twice.
+    the target an input, types are equal, units are equal where both sides declare one
+    (an FMU that declares none, such as a plain pythonfmu one, is taken at its word: the
+    mission layer warns), and no input is fed twice.
     """
     fed: dict[tuple[str, str], Connection] = {}
     for con in system.connections:
@@ -472,7 +473,7 @@ def check_connections(system: System, interfaces: Mapping[str, Interface]) -> No
             raise ConnectionCheckError(
                 f"connection {con}: types differ ({src.type} -> {dst.type})"
             )
-        if src.unit != dst.unit:
+        if src.unit is not None and dst.unit is not None and src.unit != dst.unit:
             raise ConnectionCheckError(
                 f"connection {con}: units differ ({src.unit or 'no unit'} -> "
                 f"{dst.unit or 'no unit'})"

@@ -11,13 +11,12 @@ Roles and their components come from `mavigc.registry`. The contract of a role
   flight software reads the sensors' measurement of a plant output when sensors fly);
 * a variable that shares a name with a signal or variable of the role's own component
   must have its causality and type; a unit that is declared must match, an absent one is
-  accepted with a warning (plain pythonfmu cannot declare units);
+  accepted with a warning (`unit_warnings`; plain pythonfmu cannot declare units);
 * the parameters a scenario sets (the section keys, `[role.parameters]`) are checked
   only when the scenario sets them (`mission.scenario`);
 * the step: an FMU that cannot handle a variable step must run at its own stepSize.
 
-`check_role` raises `InterfaceMismatchError` whose message lists one difference per line;
-`role_warnings` gives the accepted differences (absent units) as one line.
+`check_role` raises `InterfaceMismatchError` whose message lists one difference per line.
 """
 
 from __future__ import annotations
@@ -47,7 +46,7 @@ __all__ = [
     "interface_diff",
     "missing_inputs",
     "required_outputs",
-    "role_warnings",
+    "unit_warnings",
     "signals",
 ]
 
@@ -274,17 +273,22 @@ def interface_diff(interface: Interface, spec: RoleSpec,
     return lines
 
 
-def role_warnings(interface: Interface, spec: RoleSpec) -> list[str]:
-    """What an FMU leaves out that the role accepts: Reals without a unit whose
-    namesakes in the role have one (one line, or none)."""
-    bare = [n for n, v in interface.variables.items()
-            if v.type == "Real" and v.unit is None and n in spec.variables
-            and spec.variables[n].unit is not None]
-    if not bare:
-        return []
-    units = ", ".join(f"{n} [{spec.variables[n].unit}]" for n in bare)
-    return [f"{interface.path.name} ({spec.role}) declares no unit for {units}: taken to be "
-            "in the role's SI units"]
+def unit_warnings(itfs: Mapping[str, Interface],
+                  connections: Iterable[Connection]) -> list[str]:
+    """One line per component that declares no unit on a connected Real whose other end
+    has one (plain pythonfmu cannot declare units): the value is taken in that unit."""
+    bare: dict[str, list[str]] = {}
+    for c in connections:
+        src = itfs[c.from_role].variables.get(c.from_var)
+        dst = itfs[c.to_role].variables.get(c.to_var)
+        if src is None or dst is None or src.type != "Real":
+            continue
+        if dst.unit is None and src.unit is not None:
+            bare.setdefault(c.to_role, []).append(f"{c.to_var} [{src.unit}]")
+        elif src.unit is None and dst.unit is not None:
+            bare.setdefault(c.from_role, []).append(f"{c.from_var} [{dst.unit}]")
+    return [f"{itfs[role].path.name} ({role}) declares no unit for {', '.join(names)}: "
+            "taken in those units" for role, names in bare.items()]
 
 
 def check_role(interface: Interface, spec: RoleSpec, step: float | None = None,

@@ -49,7 +49,7 @@ from mavigc.mission.roles import (
     default_connections,
     default_order,
     missing_inputs,
-    role_warnings,
+    unit_warnings,
 )
 from mavigc.mission.stops import StopSpec, mission_stops
 from mavigc.registry import component as registered
@@ -396,8 +396,6 @@ def build_system(scenario: Scenario, direct: bool = False,
         except InterfaceMismatchError as exc:
             raise InterfaceMismatchError(
                 f"{scenario.path}: key '{spec.fmu_key}': {exc}", exc.diff) from None
-        for line in role_warnings(itf, role):
-            log.warning("%s", line)
         _check_types(ctx, spec, itf)
         comps.append(Component(spec.role, None if direct else spec.fmu, dict(spec.parameters),
                                step, interface=itf, stepper=stepper))
@@ -408,6 +406,8 @@ def build_system(scenario: Scenario, direct: bool = False,
             connections = default_connections(itfs)
         except ScenarioError as exc:
             raise ctx.err("system.connections", str(exc)) from None
+        for line in unit_warnings(itfs, connections):
+            log.warning("%s", line)
         unfed = missing_inputs(itfs, connections)
         if unfed:
             raise ScenarioError(f"{scenario.path}: {len(unfed)} input(s) nothing feeds:\n  "
