@@ -240,12 +240,12 @@ def vars_header(decl: Declaration, guid: str, fixed_period: float | None,
         if f.var.type == "Integer":
             return str(int(value))
         if f.var.type == "Boolean":
-            return "fmi2True" if value else "fmi2False"
+            return "MAV_TRUE" if value else "MAV_FALSE"
         return _c_str(str(value))
 
     for t, cname, ctype in (("Real", "MAV_REAL_START", "double"),
-                            ("Integer", "MAV_INTEGER_START", "fmi2Integer"),
-                            ("Boolean", "MAV_BOOLEAN_START", "fmi2Boolean"),
+                            ("Integer", "MAV_INTEGER_START", "mav_int"),
+                            ("Boolean", "MAV_BOOLEAN_START", "mav_bool"),
                             ("String", "MAV_STRING_START", "char *const")):
         items = [f"    {start(f)},  /* {f.var.name} */" for f in by_type[t]] or ["    0"]
         lines += [f"static const {ctype} {cname}[MAV_LEN(MAV_N_{t.upper()})] = {{", *items,

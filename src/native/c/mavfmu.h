@@ -7,7 +7,8 @@
  *                      V_<name> accessors, the GUID and the step rules
  *   mavfmu.h           this file
  *   the model code     hooks model_* (below), all static
- *   mavfmu_shell.c     the FMI 2.0 functions
+ *   mavfmu_shell.c     the FMI 2.0 functions (or mavfmu_shell3.c, the FMI 3.0 ones, which
+ *                      includes the generic part of mavfmu_shell.c)
  * so every internal symbol is static: several FMUs link into one program without clashes
  * (define FMI2_FUNCTION_PREFIX for a static link, as FMI 2.0 section 2.1.1 describes).
  *
@@ -36,8 +37,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2Functions.h"
-
 #ifndef MAV_N_REAL
 #error "include the generated <Model>_vars.h before mavfmu.h"
 #endif
@@ -49,8 +48,13 @@ enum { MAV_LOG_WARNING = 0, MAV_LOG_DISCARD = 1, MAV_LOG_ERROR = 2, MAV_LOG_FATA
 typedef struct MavInstance {
     uint32_t magic;                  /* MAV_MAGIC while alive (a foreign pointer is refused) */
     char *name;                      /* instance name */
+#if defined(MAV_FMI3)
+    fmi3LogMessageCallback logger;
+    fmi3InstanceEnvironment env;
+#else
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
+#endif
     int logging_on;                  /* fmi2Instantiate loggingOn / fmi2SetDebugLogging */
     unsigned categories;             /* enabled categories (bits of MAV_LOG_*) */
     char *resources;                 /* fmuResourceLocation as given (may be NULL) */
@@ -67,8 +71,8 @@ typedef struct MavInstance {
     char *failure;                   /* first line of what put the instance in Error/Fatal */
     /* the variables, by type; value reference -> MAV_VARS[vr].slot */
     double r[MAV_LEN(MAV_N_REAL)];
-    fmi2Integer i[MAV_LEN(MAV_N_INTEGER)];
-    fmi2Boolean b[MAV_LEN(MAV_N_BOOLEAN)];
+    mav_int i[MAV_LEN(MAV_N_INTEGER)];
+    mav_bool b[MAV_LEN(MAV_N_BOOLEAN)];
     char *s[MAV_LEN(MAV_N_STRING)];
     void *md;                        /* the model's data (MODEL_DATA_TYPE) */
     /* the last model failure: exception-like type name and text (mav_fail) */

@@ -1,4 +1,5 @@
-/* mavfmu_shell.c: the FMI 2.0 co-simulation API of every mav-igc native FMU.
+/* mavfmu_shell.c: the FMI 2.0 co-simulation API of every mav-igc native FMU, and the
+ * generic shell logic it shares with the FMI 3.0 API (mavfmu_shell3.c).
  *
  * Generic: everything component-specific comes from the generated <Model>_vars.h (the
  * variables of the component's fmikit Declaration) and the model hooks (mavfmu.h). It
@@ -27,22 +28,24 @@
  * model data) into one buffer; fmi2SerializeFMUstate copies that buffer, so a serialised
  * state restores in any instance of the same FMU build (the GUID is checked) on the same
  * platform (byte order and double format are checked).
+ *
+ * Two parts: the generic shell (state machine, variable checks, logging, errors, the step
+ * checks, FMU state), whose messages name the API's functions and rules through the
+ * MAV_TXT_* macros below, and the FMI 2.0 functions on top of it, compiled unless
+ * MAV_FMI3 is defined. mavfmu_shell3.c defines MAV_FMI3 and the FMI 3.0 texts, includes
+ * this file for the generic part and adds the FMI 3.0 functions: one model, two APIs.
  */
 
 #define MAV_MAGIC 0x4d415646u /* "MAVF" */
 #define MAV_STATE_MAGIC 0x4d415653u /* "MAVS" */
 #define MAV_TIME_RTOL 1e-9 /* as fmikit.base: communication points, fixed steps */
 
-static const char *const MAV_STATE_NAMES[MAV_N_STATES] = {
-    "Instantiated", "Initialization Mode", "stepComplete", "Terminated", "Error", "Fatal"};
-static const char *const MAV_CATEGORY_NAMES[MAV_N_CATEGORIES] = {
-    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll",
-    "logFmiCalls", "logEvents"};
-static const char *const MAV_TYPE_NAMES[4] = {"Real", "Integer", "Boolean", "String"};
-
-#define MAV_STATUS_CATEGORIES (MAV_BIT(MAV_LOG_WARNING) | MAV_BIT(MAV_LOG_DISCARD) | \
-                               MAV_BIT(MAV_LOG_ERROR) | MAV_BIT(MAV_LOG_FATAL))
-
+/* ------------------------------------------------------------------ the API's words */
+#ifndef MAV_FMI3
+#define MAV_API "fmi2" /* the prefix of the API's function names */
+#define MAV_STATE_NAME_LIST \
+    "Instantiated", "Initialization Mode", "stepComplete", "Terminated", "Error", "Fatal"
+#define MAV_TYPE_NAME_LIST "Real", "Integer", "Boolean", "String"
 #define RULE_STATES "FMI 2.0 section 4.2.4, co-simulation state machine"
 #define RULE_SET "FMI 2.0 section 4.2.4: fmi2Set* is allowed"
 #define RULE_STEP "FMI 2.0 section 4.2.2"
@@ -50,6 +53,37 @@ static const char *const MAV_TYPE_NAMES[4] = {"Real", "Integer", "Boolean", "Str
 #define REFUSED_IN_ERROR                                                                   \
     "refused: the instance is in state Error since '%s'; after fmi2Error FMI 2.0 (section " \
     "2.1.3) allows only fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance"
+#define MAV_TXT_FATAL "%s: out of memory; the instance is in state Fatal (only " \
+    "fmi2FreeInstance)"
+#define MAV_TXT_VR_RULE "FMI 2.0 section 2.2.7"
+#define MAV_TXT_EXIT_INIT "fmi2ExitInitializationMode"
+#define MAV_TXT_STEP_CALL "fmi2DoStep(t=%s s, dt=%s s)" /* how a refusal or failure names it */
+#define MAV_TXT_STEP_NOW_ERROR "fmi2Error: the instance is now in state Error; " \
+    "fmi2SetFMUstate to a saved state, fmi2Reset or fmi2FreeInstance"
+#define MAV_TXT_STEP_IN_ERROR "the instance is in state Error since '%s'; call fmi2Reset, " \
+    "or fmi2SetFMUstate to a saved state"
+#define MAV_TXT_STEP_STATE "called in state %s; fmi2DoStep is allowed only after " \
+    "fmi2ExitInitializationMode and before fmi2Terminate (%s)"
+#define MAV_TXT_STEP_ZERO "communicationStepSize must be finite and > 0 (" RULE_STEP "; " \
+    "FMI 2.0 has no zero step: FMI 1.0 used one for event iteration, FMI 2.0 has " \
+    "initialization mode)"
+#define MAV_TXT_STEP_KEEP "(canHandleVariableCommunicationStepSize = false, FMI 2.0 " \
+    "section 4.3.1)"
+#define MAV_TXT_STEP_PERIOD "(canHandleVariableCommunicationStepSize = false; " \
+    "DefaultExperiment stepSize)"
+#define MAV_TXT_STATE_OVERWRITE "(FMI 2.0 section 2.1.8: a non-NULL state is overwritten)"
+#define MAV_TXT_GET_STATE "fmi2GetFMUstate"
+#define MAV_STEP_STATE_NAME "stepComplete"
+#endif
+
+static const char *const MAV_STATE_NAMES[MAV_N_STATES] = {MAV_STATE_NAME_LIST};
+static const char *const MAV_CATEGORY_NAMES[MAV_N_CATEGORIES] = {
+    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll",
+    "logFmiCalls", "logEvents"};
+static const char *const MAV_TYPE_NAMES[4] = {MAV_TYPE_NAME_LIST};
+
+#define MAV_STATUS_CATEGORIES (MAV_BIT(MAV_LOG_WARNING) | MAV_BIT(MAV_LOG_DISCARD) | \
+                               MAV_BIT(MAV_LOG_ERROR) | MAV_BIT(MAV_LOG_FATAL))
 
 /* ------------------------------------------------------------------ small helpers */
 static char *mav_strdup(const char *s) {
@@ -171,12 +205,17 @@ static int mav_wants(const MavInstance *m, int category) {
     return m->logging_on && (m->categories & (MAV_BIT(category) | MAV_BIT(MAV_LOG_ALL)));
 }
 
+#ifndef MAV_FMI3
+/* the host's logger: printf-style in FMI 2.0, so `text` goes as "%s" */
+#define MAV_LOG_TEXT(m, status, category, text) \
+    (m)->logger((m)->env, (m)->name, (status), MAV_CATEGORY_NAMES[category], "%s", (text))
+
 /* hand `text` to the host's logger, '%' doubled, as the format string */
-static void mav_emit(MavInstance *m, fmi2Status status, int category, const char *text) {
+static void mav_emit(MavInstance *m, MavStatus status, int category, const char *text) {
     size_t n = 0, k, j = 0;
     char *esc;
     if (!m->logger) return;
-    if (status < fmi2Error && !mav_wants(m, category)) return;
+    if (status < MAV_ERR && !mav_wants(m, category)) return;
     for (k = 0; text[k]; ++k) n += text[k] == '%' ? 2 : 1;
     esc = (char *)malloc(n + 1);
     if (!esc) {
@@ -192,6 +231,7 @@ static void mav_emit(MavInstance *m, fmi2Status status, int category, const char
     m->logger(m->env, m->name, status, MAV_CATEGORY_NAMES[category], esc);
     free(esc);
 }
+#endif
 
 /* "<Model> '<instance>' <what>" with fmi2OK in `category`: logFmiCalls, one line per FMI
  * call (mav_trace: "fmi2X(args)"), and logEvents, what a component decides (the model
@@ -205,7 +245,7 @@ static void mav_log(MavInstance *m, int category, const char *fmt, ...) {
     va_end(ap);
     if (!what) return;
     text = mav_format("%s '%s' %s", MAV_MODEL_NAME, m->name, what);
-    if (text) mav_emit(m, fmi2OK, category, text);
+    if (text) mav_emit(m, MAV_OK, category, text);
     free(text);
     free(what);
 }
@@ -213,21 +253,20 @@ static void mav_log(MavInstance *m, int category, const char *fmt, ...) {
 #define mav_trace(m, ...) mav_log((m), MAV_LOG_CALLS, __VA_ARGS__)
 
 /* memory ran out: state Fatal, fmi2Fatal */
-static fmi2Status mav_fatal(MavInstance *m, const char *call) {
+static MavStatus mav_fatal(MavInstance *m, const char *call) {
+    char text[256];
     m->state = MAV_FATAL;
     if (!m->failure) m->failure = mav_strdup("out of memory");
-    if (m->logger)
-        m->logger(m->env, m->name, fmi2Fatal, MAV_CATEGORY_NAMES[MAV_LOG_FATAL],
-                  "%s: out of memory; the instance is in state Fatal (only "
-                  "fmi2FreeInstance)", call);
-    return fmi2Fatal;
+    snprintf(text, sizeof text, MAV_TXT_FATAL, call);
+    if (m->logger) MAV_LOG_TEXT(m, MAV_FATAL_STATUS, MAV_LOG_FATAL, text);
+    return MAV_FATAL_STATUS;
 }
 
 /* log "<Model> '<instance>' <text>" with fmi2Error, enter state Error, return fmi2Error.
  * The first line of the first such text is kept for later refusals ("since ..."). */
-static fmi2Status mav_error_text(MavInstance *m, char *text) {
+static MavStatus mav_error_text(MavInstance *m, char *text) {
     if (!text) return mav_fatal(m, "logging");
-    mav_emit(m, fmi2Error, MAV_LOG_ERROR, text);
+    mav_emit(m, MAV_ERR, MAV_LOG_ERROR, text);
     if (m->state != MAV_ERROR && m->state != MAV_FATAL) {
         size_t n = strcspn(text, "\n");
         free(m->failure);
@@ -239,11 +278,11 @@ static fmi2Status mav_error_text(MavInstance *m, char *text) {
         m->state = MAV_ERROR;
     }
     free(text);
-    return fmi2Error;
+    return MAV_ERR;
 }
 
 /* "<Model> '<instance>' <call>: <why>" as an error */
-static fmi2Status mav_refuse(MavInstance *m, const char *call, const char *fmt, ...) {
+static MavStatus mav_refuse(MavInstance *m, const char *call, const char *fmt, ...) {
     va_list ap;
     char *why, *text;
     va_start(ap, fmt);
@@ -266,25 +305,25 @@ static int mav_fail(MavInstance *m, const char *type, const char *fmt, ...) {
 }
 
 /* "<Model> '<instance>' <call> failed: <Type>: <text>" as an error */
-static fmi2Status mav_model_failed(MavInstance *m, const char *call) {
+static MavStatus mav_model_failed(MavInstance *m, const char *call) {
     return mav_error_text(m, mav_format("%s '%s' %s failed: %s: %s", MAV_MODEL_NAME, m->name,
                                         call, m->fail_type ? m->fail_type : "Error",
                                         m->fail_text));
 }
 
 /* ------------------------------------------------------------------ instance checks */
-static MavInstance *mav_of(fmi2Component c) {
+static MavInstance *mav_of(void *c) {
     MavInstance *m = (MavInstance *)c;
     return (m && m->magic == MAV_MAGIC) ? m : NULL;
 }
 
 /* refuse (fmi2Error) unless the instance is in one of the states of `allowed` */
-static int mav_expect(MavInstance *m, const char *call, unsigned allowed, fmi2Status *st) {
+static int mav_expect(MavInstance *m, const char *call, unsigned allowed, MavStatus *st) {
     char ok[160];
     int s, first = 1;
     if (allowed & MAV_BIT(m->state)) return 1;
     if (m->state == MAV_FATAL) {
-        *st = fmi2Fatal;
+        *st = MAV_FATAL_STATUS;
         return 0;
     }
     if (m->state == MAV_ERROR) {
@@ -310,8 +349,8 @@ static int mav_expect(MavInstance *m, const char *call, unsigned allowed, fmi2St
 
 #define BEGIN(call, allowed)                                \
     MavInstance *m = mav_of(c);                             \
-    fmi2Status st_ = fmi2OK;                                \
-    if (!m) return fmi2Error;                               \
+    MavStatus st_ = MAV_OK;                                 \
+    if (!m) return MAV_ERR;                                 \
     if (!mav_expect(m, call, (allowed), &st_)) return st_;
 
 /* ------------------------------------------------------------------ variables */
@@ -349,10 +388,19 @@ static int mav_start_values(MavInstance *m) {
     return 0;
 }
 
+/* the name of a get/set call's type: ours, or (FMI 3.0) one no variable here has */
+static const char *mav_type_name(int type) {
+#ifdef MAV_OTHER_TYPE_NAMES
+    static const char *const other[] = {MAV_OTHER_TYPE_NAMES};
+    if (type >= 4) return other[type - 4];
+#endif
+    return MAV_TYPE_NAMES[type];
+}
+
 /* check every value reference of a get/set call: known, of type `type`; for a set also
  * settable in the current state. Refuses (fmi2Error) naming the first bad one. */
-static int mav_check_vrs(MavInstance *m, const char *call, const fmi2ValueReference vr[],
-                         size_t nvr, int type, int set, fmi2Status *st) {
+static int mav_check_vrs(MavInstance *m, const char *call, const MavValueReference vr[],
+                         size_t nvr, int type, int set, MavStatus *st) {
     size_t k;
     if (nvr > 0 && !vr) {
         *st = mav_refuse(m, call, "the value reference array is NULL for nvr = %zu", nvr);
@@ -360,17 +408,17 @@ static int mav_check_vrs(MavInstance *m, const char *call, const fmi2ValueRefere
     }
     for (k = 0; k < nvr; ++k) {
         const MavVar *v;
-        if (vr[k] >= (fmi2ValueReference)MAV_N_VARS) {
+        if (vr[k] >= (MavValueReference)MAV_N_VARS) {
             *st = mav_refuse(m, call, "unknown value reference %u (%s has value references "
-                                      "0..%d; FMI 2.0 section 2.2.7)",
+                                      "0..%d; " MAV_TXT_VR_RULE ")",
                              (unsigned)vr[k], MAV_MODEL_NAME, MAV_N_VARS - 1);
             return 0;
         }
         v = &MAV_VARS[vr[k]];
         if (v->type != type) {
             *st = mav_refuse(m, call, "value reference %u is '%s', a %s, not a %s: use "
-                                      "fmi2%s%s", (unsigned)vr[k], v->name,
-                             MAV_TYPE_NAMES[v->type], MAV_TYPE_NAMES[type],
+                                      MAV_API "%s%s", (unsigned)vr[k], v->name,
+                             MAV_TYPE_NAMES[v->type], mav_type_name(type),
                              set ? "Set" : "Get", MAV_TYPE_NAMES[v->type]);
             return 0;
         }
@@ -388,17 +436,17 @@ static int mav_check_vrs(MavInstance *m, const char *call, const fmi2ValueRefere
         if (v->settable & MAV_BIT(m->state)) continue;
         if (!v->settable) {
             rule = v->variability == MAV_CONSTANT
-                       ? "a constant can never be set (FMI 2.0 section 2.2.7)"
+                       ? "a constant can never be set (" MAV_TXT_VR_RULE ")"
                        : "the FMU computes it; a host may set only inputs, parameters and "
-                         "variables with initial exact/approx (FMI 2.0 section 2.2.7)";
+                         "variables with initial exact/approx (" MAV_TXT_VR_RULE ")";
         } else if (m->state == MAV_TERMINATED) {
             snprintf(rule_buf, sizeof rule_buf, "in state %s no fmi2Set* is allowed (%s)",
                      MAV_STATE_NAMES[m->state], RULE_STATES);
             rule = rule_buf;
         } else if (m->state == MAV_STEP) {
-            rule = "after fmi2ExitInitializationMode only inputs and tunable parameters may "
-                   "be set (" RULE_SET " in stepComplete for causality input or tunable "
-                   "parameters)";
+            rule = "after " MAV_TXT_EXIT_INIT " only inputs and tunable parameters may "
+                   "be set (" RULE_SET " in " MAV_STEP_STATE_NAME " for causality input or "
+                   "tunable parameters)";
         } else {
             snprintf(rule_buf, sizeof rule_buf, "in state %s it cannot be set (%s there for "
                      "initial exact/approx or inputs)", MAV_STATE_NAMES[m->state], RULE_SET);
@@ -411,142 +459,81 @@ static int mav_check_vrs(MavInstance *m, const char *call, const fmi2ValueRefere
     return 1;
 }
 
-/* ------------------------------------------------------------------ FMI: common */
-FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-
-FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
-
-FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn,
-                                           size_t nCategories, const fmi2String categories[]) {
+/* ------------------------------------------------------------------ generic calls */
+/* fmi2/3SetDebugLogging: switch categories on or off by name (none named: all); an
+ * unknown name is a warning (returned; said even with logging off) */
+static MavStatus mav_debug_logging(MavInstance *m, const char *call, int logging_on,
+                                   size_t n, const char *const categories[]) {
     size_t k;
     unsigned mask = 0;
     int j;
-    BEGIN("fmi2SetDebugLogging", ALL_BUT_FATAL)
-    if (nCategories > 0 && !categories)
-        return mav_refuse(m, "fmi2SetDebugLogging", "the categories array is NULL for "
-                                                   "nCategories = %zu", nCategories);
-    for (k = 0; k < nCategories; ++k) {
+    MavStatus st = MAV_OK;
+    if (n > 0 && !categories)
+        return mav_refuse(m, call, "the categories array is NULL for nCategories = %zu", n);
+    for (k = 0; k < n; ++k) {
         for (j = 0; j < MAV_N_CATEGORIES; ++j)
             if (categories[k] && strcmp(categories[k], MAV_CATEGORY_NAMES[j]) == 0) break;
         if (j == MAV_N_CATEGORIES) {
             char *text = mav_format(
-                "%s '%s' fmi2SetDebugLogging: unknown log category '%s' ignored (the "
+                "%s '%s' %s: unknown log category '%s' ignored (the "
                 "categories are logStatusWarning, logStatusDiscard, logStatusError, "
                 "logStatusFatal, logAll, logFmiCalls, logEvents)", MAV_MODEL_NAME, m->name,
-                categories[k] ? categories[k] : "(NULL)");
+                call, categories[k] ? categories[k] : "(NULL)");
             if (text) {
                 /* a warning reaches the host only with logging on: say it anyway */
-                if (m->logger)
-                    m->logger(m->env, m->name, fmi2Warning,
-                              MAV_CATEGORY_NAMES[MAV_LOG_WARNING], "%s", text);
+                if (m->logger) MAV_LOG_TEXT(m, MAV_WARNING, MAV_LOG_WARNING, text);
                 free(text);
             }
-            st_ = fmi2Warning;
+            st = MAV_WARNING;
             continue;
         }
         mask |= MAV_BIT(j);
     }
-    m->logging_on = loggingOn != fmi2False;
-    if (nCategories == 0) {
-        m->categories = loggingOn ? (MAV_BIT(MAV_N_CATEGORIES) - 1u) : 0u;
-    } else if (loggingOn) {
+    m->logging_on = logging_on;
+    if (n == 0) {
+        m->categories = logging_on ? (MAV_BIT(MAV_N_CATEGORIES) - 1u) : 0u;
+    } else if (logging_on) {
         m->categories |= mask;
     } else {
         m->categories &= ~mask;
         m->logging_on = m->categories != 0u;
     }
-    mav_trace(m, "fmi2SetDebugLogging(loggingOn=%d, nCategories=%zu)", (int)loggingOn,
-              nCategories);
-    return st_;
+    mav_trace(m, "%s(loggingOn=%d, nCategories=%zu)", call, logging_on, n);
+    return st;
 }
 
-FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
-                                          fmi2String fmuGUID, fmi2String fmuResourceLocation,
-                                          const fmi2CallbackFunctions *functions,
-                                          fmi2Boolean visible, fmi2Boolean loggingOn) {
-    MavInstance *m;
-    const char *name = instanceName ? instanceName : "";
-    (void)visible;
-    if (!functions || !functions->logger) return NULL; /* nobody to tell */
-#define INSTANTIATE_FAILS(...)                                                             \
-    do {                                                                                   \
-        char *t_ = mav_format(__VA_ARGS__);                                                \
-        functions->logger(functions->componentEnvironment, name, fmi2Error,                \
-                          "logStatusError", "%s", t_ ? t_ : "fmi2Instantiate failed");      \
-        free(t_);                                                                          \
-        return NULL;                                                                       \
-    } while (0)
-    if (!instanceName || !instanceName[0])
-        INSTANTIATE_FAILS("%s fmi2Instantiate: instanceName must be a non-empty string "
-                          "(FMI 2.0 section 2.1.5)", MAV_MODEL_NAME);
-    if (fmuType != fmi2CoSimulation)
-        INSTANTIATE_FAILS("%s '%s' fmi2Instantiate: fmuType %d is not fmi2CoSimulation (%d): "
-                          "this FMU implements co-simulation only", MAV_MODEL_NAME, name,
-                          (int)fmuType, (int)fmi2CoSimulation);
-    if (!fmuGUID || strcmp(fmuGUID, MAV_GUID) != 0)
-        INSTANTIATE_FAILS("%s '%s' fmi2Instantiate: fmuGUID '%s' is not this binary's GUID "
-                          "'%s': the modelDescription.xml and the binary are from different "
-                          "builds", MAV_MODEL_NAME, name, fmuGUID ? fmuGUID : "(NULL)",
-                          MAV_GUID);
-#undef INSTANTIATE_FAILS
-    m = (MavInstance *)calloc(1, sizeof *m);
+/* a new instance at its start values, in state Instantiated, its logger not yet set;
+ * NULL: out of memory */
+static MavInstance *mav_new_instance(const char *name, const char *resources,
+                                     int logging_on) {
+    MavInstance *m = (MavInstance *)calloc(1, sizeof *m);
     if (!m) return NULL;
     m->md = calloc(1, sizeof(MODEL_DATA_TYPE));
-    m->name = mav_strdup(instanceName);
-    m->resources = fmuResourceLocation ? mav_strdup(fmuResourceLocation) : NULL;
-    m->logger = functions->logger;
-    m->env = functions->componentEnvironment;
+    m->name = mav_strdup(name);
+    m->resources = resources ? mav_strdup(resources) : NULL;
     m->magic = MAV_MAGIC;
-    m->logging_on = loggingOn != fmi2False;
+    m->logging_on = logging_on;
     /* loggingOn alone: the status categories; logAll, logFmiCalls and logEvents are
      * switched on by fmi2SetDebugLogging (by name, or all with nCategories = 0) */
     m->categories = m->logging_on ? MAV_STATUS_CATEGORIES : 0u;
-    if (!m->md || !m->name || (fmuResourceLocation && !m->resources) ||
-        mav_start_values(m) != 0) {
-        functions->logger(functions->componentEnvironment, name, fmi2Fatal,
-                          "logStatusFatal", "fmi2Instantiate: out of memory");
-        fmi2FreeInstance(m);
+    if (!m->md || !m->name || (resources && !m->resources) || mav_start_values(m) != 0) {
+        m->magic = 0;
+        mav_release_data(m);
+        free(m->name);
+        free(m->resources);
+        free(m);
         return NULL;
     }
     m->state = MAV_INSTANTIATED;
-    mav_trace(m, "fmi2Instantiate(GUID %s, resources %s)", fmuGUID,
-              fmuResourceLocation ? fmuResourceLocation : "(NULL)");
     return m;
 }
 
-FMI2_Export void fmi2FreeInstance(fmi2Component c) {
-    MavInstance *m = mav_of(c);
-    if (!m) return;
-    mav_trace(m, "fmi2FreeInstance()");
+static void mav_free_instance(MavInstance *m) {
     m->magic = 0;
     mav_release_data(m);
     free(m->name);
     free(m->resources);
     free(m);
-}
-
-/* ------------------------------------------------------------------ initialisation */
-FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
-                                           fmi2Real tolerance, fmi2Real startTime,
-                                           fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    char a[40];
-    BEGIN("fmi2SetupExperiment", MAV_BIT(MAV_INSTANTIATED))
-    (void)toleranceDefined;
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
-    if (mav_wants(m, MAV_LOG_CALLS))
-        mav_trace(m, "fmi2SetupExperiment(startTime=%s)", mav_repr(startTime, a));
-    if (m->setup_done)
-        return mav_refuse(m, "fmi2SetupExperiment", "called twice; fmi2SetupExperiment is "
-                                                   "allowed once, in state Instantiated (%s)",
-                          RULE_STATES);
-    if (!isfinite(startTime))
-        return mav_refuse(m, "fmi2SetupExperiment", "startTime = %s s is not finite",
-                          mav_repr(startTime, a));
-    m->t0 = startTime;
-    m->setup_done = 1;
-    return fmi2OK;
 }
 
 /* configure + initial + output at t0 (the stepper's initialisation); 0 or -1 (mav_fail) */
@@ -558,59 +545,45 @@ static int mav_initialize_model(MavInstance *m) {
     return 0;
 }
 
-FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    BEGIN("fmi2EnterInitializationMode", MAV_BIT(MAV_INSTANTIATED))
-    mav_trace(m, "fmi2EnterInitializationMode()");
-    /* outputs valid in initialization mode (FMI 2.0 lets a host read them there), so a
+/* enter initialization mode at start time t0 (checked by the caller) */
+static void mav_enter_initialization(MavInstance *m) {
+    /* outputs valid in initialization mode (FMI lets a host read them there), so a
      * master's outputs -> inputs pass hands on real initial values; a parameter the model
      * cannot use yet may still be set in initialization mode: exit decides */
     (void)mav_initialize_model(m);
     m->state = MAV_INITIALIZATION;
-    return fmi2OK;
 }
 
-FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+static MavStatus mav_exit_initialization(MavInstance *m, const char *call) {
     int k;
     char a[40];
-    BEGIN("fmi2ExitInitializationMode", MAV_BIT(MAV_INITIALIZATION))
-    mav_trace(m, "fmi2ExitInitializationMode()");
     for (k = 0; k < MAV_N_REAL_PARAMS; ++k) {
         const MavVar *v = &MAV_VARS[MAV_REAL_PARAMS[k]];
         double x = m->r[v->slot];
         if (!isfinite(x))
-            return mav_refuse(m, "fmi2ExitInitializationMode",
+            return mav_refuse(m, call,
                               "%s '%s' (vr %d) is %s, not a finite number; the component "
                               "would compute from it", v->kind, v->name, MAV_REAL_PARAMS[k],
                               mav_repr(x, a));
     }
-    if (mav_initialize_model(m) != 0) return mav_model_failed(m, "fmi2ExitInitializationMode");
+    if (mav_initialize_model(m) != 0) return mav_model_failed(m, call);
     m->state = MAV_STEP;
     m->t_next = m->t0;
     m->has_dt = 0;
-    return fmi2OK;
+    return MAV_OK;
 }
 
-FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
-    BEGIN("fmi2Terminate", MAV_BIT(MAV_STEP))
-    mav_trace(m, "fmi2Terminate()");
-    m->state = MAV_TERMINATED;
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
-    BEGIN("fmi2Reset", ALL_BUT_FATAL)
-    mav_trace(m, "fmi2Reset()");
-    if (mav_start_values(m) != 0) return mav_fatal(m, "fmi2Reset");
+static MavStatus mav_reset(MavInstance *m, const char *call) {
+    if (mav_start_values(m) != 0) return mav_fatal(m, call);
     m->state = MAV_INSTANTIATED;
     m->setup_done = 0;
     m->t0 = m->t_next = m->dt = 0.0;
     m->has_dt = 0;
     free(m->failure);
     m->failure = NULL;
-    return fmi2OK;
+    return MAV_OK;
 }
 
-/* ------------------------------------------------------------------ get / set */
 /* fmikit.base.MavFmuBase._get: a value set in initialization mode since the outputs were
  * made (m->stale, `_set`) makes the initial outputs follow it before they are read, so a
  * master's repeated outputs -> inputs passes settle a chain (plant -> sensors ->
@@ -622,66 +595,32 @@ static void mav_refresh(MavInstance *m) {
     (void)mav_initialize_model(m);
 }
 
-#define GETTER(FN, CTYPE, TYPE, STORE, CONV)                                                 \
-    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,  \
-                              CTYPE value[]) {                                             \
-        size_t k;                                                                          \
-        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
-        mav_trace(m, #FN "(nvr=%zu)", nvr);                                                \
-        mav_refresh(m);                                                                    \
-        if (!mav_check_vrs(m, #FN, vr, nvr, TYPE, 0, &st_)) return st_;                    \
-        if (nvr > 0 && !value) return mav_refuse(m, #FN, "the value array is NULL");      \
-        for (k = 0; k < nvr; ++k) value[k] = CONV(m->STORE[MAV_VARS[vr[k]].slot]);          \
-        return fmi2OK;                                                                     \
-    }
-#define AS_IS(x) (x)
-GETTER(fmi2GetReal, fmi2Real, MAV_REAL, r, AS_IS)
-GETTER(fmi2GetInteger, fmi2Integer, MAV_INTEGER, i, AS_IS)
-GETTER(fmi2GetBoolean, fmi2Boolean, MAV_BOOLEAN, b, AS_IS)
-GETTER(fmi2GetString, fmi2String, MAV_STRING, s, AS_IS)
-
-#define SETTER(FN, CTYPE, TYPE, STORE, CONV)                                                 \
-    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,  \
-                              const CTYPE value[]) {                                       \
-        size_t k;                                                                          \
-        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
-        mav_trace(m, #FN "(nvr=%zu)", nvr);                                                \
-        if (!mav_check_vrs(m, #FN, vr, nvr, TYPE, 1, &st_)) return st_;                    \
-        if (nvr > 0 && !value) return mav_refuse(m, #FN, "the value array is NULL");      \
-        for (k = 0; k < nvr; ++k) m->STORE[MAV_VARS[vr[k]].slot] = CONV(value[k]);          \
-        if (m->state == MAV_INITIALIZATION) m->stale = 1; /* the outputs follow (get) */   \
-        return fmi2OK;                                                                     \
-    }
-#define AS_BOOL(x) ((x) != fmi2False ? fmi2True : fmi2False)
-SETTER(fmi2SetReal, fmi2Real, MAV_REAL, r, AS_IS)
-SETTER(fmi2SetInteger, fmi2Integer, MAV_INTEGER, i, AS_IS)
-SETTER(fmi2SetBoolean, fmi2Boolean, MAV_BOOLEAN, b, AS_BOOL)
-
-FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[],
-                                     size_t nvr, const fmi2String value[]) {
+/* set String variables: all checked and copied, then applied (nothing on failure) */
+static MavStatus mav_set_strings(MavInstance *m, const char *call,
+                                 const MavValueReference vr[], size_t nvr,
+                                 const char *const value[]) {
     size_t k;
     char **copies;
-    BEGIN("fmi2SetString", ALL_BUT_FATAL)
-    mav_trace(m, "fmi2SetString(nvr=%zu)", nvr);
-    if (!mav_check_vrs(m, "fmi2SetString", vr, nvr, MAV_STRING, 1, &st_)) return st_;
+    MavStatus st = MAV_OK;
+    if (!mav_check_vrs(m, call, vr, nvr, MAV_STRING, 1, &st)) return st;
     if (nvr == 0) {
         if (m->state == MAV_INITIALIZATION) m->stale = 1; /* the outputs follow (get) */
-        return fmi2OK;
+        return MAV_OK;
     }
-    if (!value) return mav_refuse(m, "fmi2SetString", "the value array is NULL");
+    if (!value) return mav_refuse(m, call, "the value array is NULL");
     for (k = 0; k < nvr; ++k)
         if (!value[k])
-            return mav_refuse(m, "fmi2SetString", "refused: the value for '%s' (vr %u) is a "
-                                                 "NULL pointer, not a string; the value was "
-                                                 "not applied", MAV_VARS[vr[k]].name,
+            return mav_refuse(m, call, "refused: the value for '%s' (vr %u) is a "
+                                       "NULL pointer, not a string; the value was "
+                                       "not applied", MAV_VARS[vr[k]].name,
                               (unsigned)vr[k]);
     copies = (char **)calloc(nvr, sizeof *copies);
-    if (!copies) return mav_fatal(m, "fmi2SetString");
+    if (!copies) return mav_fatal(m, call);
     for (k = 0; k < nvr; ++k)
         if (!(copies[k] = mav_strdup(value[k]))) {
             while (k-- > 0) free(copies[k]);
             free(copies);
-            return mav_fatal(m, "fmi2SetString");
+            return mav_fatal(m, call);
         }
     for (k = 0; k < nvr; ++k) {
         int slot = MAV_VARS[vr[k]].slot;
@@ -690,24 +629,21 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
     }
     free(copies);
     if (m->state == MAV_INITIALIZATION) m->stale = 1; /* the outputs follow (get) */
-    return fmi2OK;
+    return MAV_OK;
 }
 
 /* ------------------------------------------------------------------ stepping */
-#define STEP_CALL "fmi2DoStep(t=%s s, dt=%s s)" /* how a refusal or failure names it */
-
-/* "<Model> '<instance>' fmi2DoStep(t=.. s, dt=.. s) refused: <why>; nothing was computed
- * (...)" as an error, <why> from the printf format `fmt` */
-static fmi2Status mav_step_refused(MavInstance *m, double t, double dt, const char *fmt, ...) {
+/* "<Model> '<instance>' <step call> refused: <why>; nothing was computed (...)" as an
+ * error, <why> from the printf format `fmt` */
+static MavStatus mav_step_refused(MavInstance *m, double t, double dt, const char *fmt, ...) {
     va_list ap;
     char a[40], b[40], *why, *text;
     va_start(ap, fmt);
     why = mav_vformat(fmt, ap);
     va_end(ap);
-    if (!why) return mav_fatal(m, "fmi2DoStep");
-    text = mav_format("%s '%s' " STEP_CALL " refused: %s; nothing was computed (fmi2Error: "
-                      "the instance is now in state Error; fmi2SetFMUstate to a saved "
-                      "state, fmi2Reset or fmi2FreeInstance)",
+    if (!why) return mav_fatal(m, MAV_API "DoStep");
+    text = mav_format("%s '%s' " MAV_TXT_STEP_CALL " refused: %s; nothing was computed ("
+                      MAV_TXT_STEP_NOW_ERROR ")",
                       MAV_MODEL_NAME, m->name, mav_repr(t, a), mav_repr(dt, b), why);
     free(why);
     return mav_error_text(m, text);
@@ -727,34 +663,22 @@ static int mav_fixed_step_ok(MavInstance *m, double dt) {
     return 0;
 }
 
-FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                                  fmi2Real communicationStepSize,
-                                  fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    MavInstance *m = mav_of(c);
-    const double t = currentCommunicationPoint, dt = communicationStepSize;
+/* one communication step [t, t + dt): the checks of fmikit.base, then the model */
+static MavStatus mav_do_step(MavInstance *m, double t, double dt) {
     char a[40], b[40];
-    fmi2Status st;
+    MavStatus st;
     int k;
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (!m) return fmi2Error;
     if (mav_wants(m, MAV_LOG_CALLS)) /* mav_repr is not free: only when traced */
-        mav_trace(m, "fmi2DoStep(t=%s, dt=%s)", mav_repr(t, a), mav_repr(dt, b));
+        mav_trace(m, MAV_API "DoStep(t=%s, dt=%s)", mav_repr(t, a), mav_repr(dt, b));
     if (m->state != MAV_STEP) {
-        if (m->state == MAV_FATAL) return fmi2Fatal;
+        if (m->state == MAV_FATAL) return MAV_FATAL_STATUS;
         if (m->state == MAV_ERROR)
-            return mav_step_refused(m, t, dt, "the instance is in state Error since '%s'; "
-                                              "call fmi2Reset, or fmi2SetFMUstate to a saved "
-                                              "state", m->failure ? m->failure : "?");
-        return mav_step_refused(m, t, dt, "called in state %s; fmi2DoStep is allowed only "
-                                          "after fmi2ExitInitializationMode and before "
-                                          "fmi2Terminate (%s)",
-                                MAV_STATE_NAMES[m->state], RULE_STATES);
+            return mav_step_refused(m, t, dt, MAV_TXT_STEP_IN_ERROR,
+                                    m->failure ? m->failure : "?");
+        return mav_step_refused(m, t, dt, MAV_TXT_STEP_STATE, MAV_STATE_NAMES[m->state],
+                                RULE_STATES);
     }
-    if (!(dt > 0.0 && dt < INFINITY))
-        return mav_step_refused(m, t, dt, "communicationStepSize must be finite and > 0 "
-                                          "(" RULE_STEP "; FMI 2.0 has no zero step: FMI 1.0 "
-                                          "used one for event iteration, FMI 2.0 has "
-                                          "initialization mode)");
+    if (!(dt > 0.0 && dt < INFINITY)) return mav_step_refused(m, t, dt, MAV_TXT_STEP_ZERO);
     if (!(fabs(t - m->t_next) <= MAV_TIME_RTOL * (1.0 + fabs(m->t_next))))
         return mav_step_refused(m, t, dt, "currentCommunicationPoint must be %s s, where the "
                                           "last step ended (startTime before the first "
@@ -762,14 +686,10 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     if (!MAV_VARIABLE_STEP && !mav_fixed_step_ok(m, dt)) {
         if (m->has_dt)
             return mav_step_refused(m, t, dt, "the communication step must stay %s s, the "
-                                              "step of this run "
-                                              "(canHandleVariableCommunicationStepSize = "
-                                              "false, FMI 2.0 section 4.3.1)",
+                                              "step of this run " MAV_TXT_STEP_KEEP,
                                     mav_repr(m->dt, a));
         return mav_step_refused(m, t, dt, "the communication step must be a whole number of "
-                                          "the component's %s s period "
-                                          "(canHandleVariableCommunicationStepSize = false; "
-                                          "DefaultExperiment stepSize)",
+                                          "the component's %s s period " MAV_TXT_STEP_PERIOD,
                                 mav_repr(MAV_FIXED_PERIOD, a));
     }
     for (k = 0; k < MAV_N_STEP_INPUTS; ++k) {
@@ -795,90 +715,15 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
         }
     }
     if (model_step(m, t, dt) != 0) {
-        char *call = mav_format(STEP_CALL, mav_repr(t, a), mav_repr(dt, b));
-        if (!call) return mav_fatal(m, "fmi2DoStep");
+        char *call = mav_format(MAV_TXT_STEP_CALL, mav_repr(t, a), mav_repr(dt, b));
+        if (!call) return mav_fatal(m, MAV_API "DoStep");
         st = mav_model_failed(m, call);
         free(call);
         return st;
     }
     m->t_next = t + dt;
-    return fmi2OK;
+    return MAV_OK;
 }
-
-FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
-    BEGIN("fmi2CancelStep", NOT_ERROR)
-    return mav_refuse(m, "fmi2CancelStep", "refused: fmi2DoStep never returns fmi2Pending "
-                                           "here, so there is no step to cancel (FMI 2.0 "
-                                           "section 4.2.2)");
-}
-
-FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c,
-                                                   const fmi2ValueReference vr[], size_t nvr,
-                                                   const fmi2Integer order[],
-                                                   const fmi2Real value[]) {
-    BEGIN("fmi2SetRealInputDerivatives", NOT_ERROR)
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return mav_refuse(m, "fmi2SetRealInputDerivatives",
-                      "refused: canInterpolateInputs = false (inputs are held over a step)");
-}
-
-FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c,
-                                                    const fmi2ValueReference vr[], size_t nvr,
-                                                    const fmi2Integer order[],
-                                                    fmi2Real value[]) {
-    BEGIN("fmi2GetRealOutputDerivatives", NOT_ERROR)
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return mav_refuse(m, "fmi2GetRealOutputDerivatives",
-                      "refused: maxOutputDerivativeOrder = 0 (no output derivatives)");
-}
-
-FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
-                                                    const fmi2ValueReference vUnknown_ref[],
-                                                    size_t nUnknown,
-                                                    const fmi2ValueReference vKnown_ref[],
-                                                    size_t nKnown, const fmi2Real dvKnown[],
-                                                    fmi2Real dvUnknown[]) {
-    BEGIN("fmi2GetDirectionalDerivative", NOT_ERROR)
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    return mav_refuse(m, "fmi2GetDirectionalDerivative",
-                      "refused: providesDirectionalDerivative = false");
-}
-
-/* fmi2Get<Type>Status: the status kind KNOWN (an expression of s, 0: none) answered
- * with ANSWER; any other kind, or value NULL, fmi2Discard with a logStatusDiscard line
- * "<FN>: <WHY>" */
-#define STATUS_GETTER(FN, CTYPE, KNOWN, ANSWER, WHY)                                        \
-    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2StatusKind s, CTYPE *value) {     \
-        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
-        (void)s;                                                                           \
-        if ((KNOWN) && value) {                                                            \
-            *value = (ANSWER);                                                             \
-            return fmi2OK;                                                                 \
-        }                                                                                  \
-        mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, #FN ": " WHY);                           \
-        return fmi2Discard;                                                                \
-    }
-STATUS_GETTER(fmi2GetStatus, fmi2Status, 0, fmi2OK, "no asynchronous step (fmi2DoStep never "
-              "returns fmi2Pending): no status to give")
-STATUS_GETTER(fmi2GetRealStatus, fmi2Real, s == fmi2LastSuccessfulTime,
-              m->t_next /* where the last successful step ended */,
-              "only fmi2LastSuccessfulTime is available")
-STATUS_GETTER(fmi2GetIntegerStatus, fmi2Integer, 0, 0, "no integer status")
-STATUS_GETTER(fmi2GetBooleanStatus, fmi2Boolean, s == fmi2Terminated,
-              fmi2False /* the FMU never asks to end the simulation */,
-              "only fmi2Terminated is available")
-STATUS_GETTER(fmi2GetStringStatus, fmi2String, 0, NULL, "no string status")
 
 /* ------------------------------------------------------------------ FMU state */
 static void mav_put(MavBuf *b, const void *p, size_t n) {
@@ -976,8 +821,8 @@ static void mav_serialize(const MavInstance *m, MavBuf *b) {
     mav_put_u32(b, (uint32_t)m->configured);
     mav_put_str(b, m->failure);
     mav_put(b, m->r, sizeof(double) * MAV_N_REAL);
-    mav_put(b, m->i, sizeof(fmi2Integer) * MAV_N_INTEGER);
-    mav_put(b, m->b, sizeof(fmi2Boolean) * MAV_N_BOOLEAN);
+    mav_put(b, m->i, sizeof(mav_int) * MAV_N_INTEGER);
+    mav_put(b, m->b, sizeof(mav_bool) * MAV_N_BOOLEAN);
     for (k = 0; k < MAV_N_STRING; ++k) mav_put_str(b, m->s[k]);
     model_save(m, b);
 }
@@ -1024,8 +869,8 @@ static int mav_deserialize(MavInstance *m, const unsigned char *data, size_t siz
     tmp.configured = (int)mav_get_u32(&r);
     tmp.failure = mav_get_str(&r, &null);
     mav_get(&r, tmp.r, sizeof(double) * MAV_N_REAL);
-    mav_get(&r, tmp.i, sizeof(fmi2Integer) * MAV_N_INTEGER);
-    mav_get(&r, tmp.b, sizeof(fmi2Boolean) * MAV_N_BOOLEAN);
+    mav_get(&r, tmp.i, sizeof(mav_int) * MAV_N_INTEGER);
+    mav_get(&r, tmp.b, sizeof(mav_bool) * MAV_N_BOOLEAN);
     for (k = 0; k < MAV_N_STRING; ++k) {
         tmp.s[k] = mav_get_str(&r, &null);
         if (!tmp.s[k]) r.bad = 1; /* variables are never NULL */
@@ -1054,32 +899,31 @@ static int mav_deserialize(MavInstance *m, const unsigned char *data, size_t siz
     return -1;
 }
 
-static MavState *mav_state_of(fmi2FMUstate s) {
+static MavState *mav_state_of(void *s) {
     MavState *st = (MavState *)s;
     return (st && st->magic == MAV_STATE_MAGIC) ? st : NULL;
 }
 
-FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+/* the FMU-state calls, for either API: `call` names the function in messages */
+static MavStatus mav_state_get(MavInstance *m, const char *call, void **FMUstate) {
     MavBuf b = {NULL, 0, 0, 0};
     MavState *st;
-    BEGIN("fmi2GetFMUstate", NOT_ERROR)
-    mav_trace(m, "fmi2GetFMUstate()");
-    if (!FMUstate) return mav_refuse(m, "fmi2GetFMUstate", "the FMUstate pointer is NULL");
+    mav_trace(m, "%s()", call);
+    if (!FMUstate) return mav_refuse(m, call, "the FMUstate pointer is NULL");
     if (*FMUstate && !mav_state_of(*FMUstate))
-        return mav_refuse(m, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of "
-                                               "this FMU (FMI 2.0 section 2.1.8: a non-NULL "
-                                               "state is overwritten)");
+        return mav_refuse(m, call, "*FMUstate is neither NULL nor a state of "
+                                   "this FMU " MAV_TXT_STATE_OVERWRITE);
     mav_serialize(m, &b);
     if (b.oom) {
         free(b.data);
-        return mav_fatal(m, "fmi2GetFMUstate");
+        return mav_fatal(m, call);
     }
     st = (MavState *)*FMUstate;
     if (!st) {
         st = (MavState *)calloc(1, sizeof *st);
         if (!st) {
             free(b.data);
-            return mav_fatal(m, "fmi2GetFMUstate");
+            return mav_fatal(m, call);
         }
         st->magic = MAV_STATE_MAGIC;
     }
@@ -1087,93 +931,374 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) 
     st->data = b.data;
     st->size = b.size;
     *FMUstate = st;
-    return fmi2OK;
+    return MAV_OK;
 }
 
-FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+static MavStatus mav_state_set(MavInstance *m, const char *call, void *FMUstate) {
     MavState *st;
     const char *why;
-    BEGIN("fmi2SetFMUstate", ALL_BUT_FATAL)
-    mav_trace(m, "fmi2SetFMUstate()");
+    mav_trace(m, "%s()", call);
     st = mav_state_of(FMUstate);
     if (!st)
-        return mav_refuse(m, "fmi2SetFMUstate", "refused: FMUstate is not a state of this "
-                                               "FMU (NULL, freed or foreign)");
+        return mav_refuse(m, call, "refused: FMUstate is not a state of this "
+                                   "FMU (NULL, freed or foreign)");
     if (mav_deserialize(m, st->data, st->size, &why) != 0)
-        return mav_refuse(m, "fmi2SetFMUstate", "refused: %s", why);
-    return fmi2OK;
+        return mav_refuse(m, call, "refused: %s", why);
+    return MAV_OK;
 }
 
-FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+static MavStatus mav_state_free(MavInstance *m, const char *call, void **FMUstate) {
     MavState *st;
-    MavInstance *m = mav_of(c);
-    if (!m) return fmi2Error;
-    mav_trace(m, "fmi2FreeFMUstate()");
-    if (!FMUstate || !*FMUstate) return fmi2OK; /* nothing to free */
+    mav_trace(m, "%s()", call);
+    if (!FMUstate || !*FMUstate) return MAV_OK; /* nothing to free */
     st = mav_state_of(*FMUstate);
-    if (!st) return mav_refuse(m, "fmi2FreeFMUstate", "*FMUstate is not a state of this FMU");
+    if (!st) return mav_refuse(m, call, "*FMUstate is not a state of this FMU");
     st->magic = 0;
     free(st->data);
     free(st);
     *FMUstate = NULL;
-    return fmi2OK;
+    return MAV_OK;
 }
 
-FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate,
-                                                  size_t *size) {
-    MavState *st;
-    BEGIN("fmi2SerializedFMUstateSize", ALL_BUT_FATAL)
-    st = mav_state_of(FMUstate);
+static MavStatus mav_state_size(MavInstance *m, const char *call, void *FMUstate,
+                                size_t *size) {
+    MavState *st = mav_state_of(FMUstate);
     if (!st || !size)
-        return mav_refuse(m, "fmi2SerializedFMUstateSize", "FMUstate is not a state of this "
-                                                          "FMU, or size is NULL");
+        return mav_refuse(m, call, "FMUstate is not a state of this FMU, or size is NULL");
     *size = st->size;
-    return fmi2OK;
+    return MAV_OK;
 }
 
-FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
-                                             fmi2Byte serializedState[], size_t size) {
-    MavState *st;
-    BEGIN("fmi2SerializeFMUstate", ALL_BUT_FATAL)
-    st = mav_state_of(FMUstate);
+static MavStatus mav_state_serialize(MavInstance *m, const char *call, void *FMUstate,
+                                     unsigned char serializedState[], size_t size,
+                                     const char *size_call) {
+    MavState *st = mav_state_of(FMUstate);
     if (!st || !serializedState)
-        return mav_refuse(m, "fmi2SerializeFMUstate", "FMUstate is not a state of this FMU, "
-                                                     "or serializedState is NULL");
+        return mav_refuse(m, call, "FMUstate is not a state of this FMU, "
+                                   "or serializedState is NULL");
     if (size < st->size)
-        return mav_refuse(m, "fmi2SerializeFMUstate", "size %zu is smaller than the state "
-                                                     "(%zu bytes; fmi2SerializedFMUstateSize)",
-                          size, st->size);
+        return mav_refuse(m, call, "size %zu is smaller than the state (%zu bytes; %s)", size,
+                          st->size, size_call);
     memcpy(serializedState, st->data, st->size);
-    return fmi2OK;
+    return MAV_OK;
 }
 
-FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c,
-                                               const fmi2Byte serializedState[], size_t size,
-                                               fmi2FMUstate *FMUstate) {
+static MavStatus mav_state_deserialize(MavInstance *m, const char *call,
+                                       const unsigned char serializedState[], size_t size,
+                                       void **FMUstate) {
     MavState *st;
     MavInstance probe;
     const char *why;
     int bad;
-    BEGIN("fmi2DeSerializeFMUstate", ALL_BUT_FATAL)
     if (!serializedState || !FMUstate)
-        return mav_refuse(m, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
+        return mav_refuse(m, call, "serializedState or FMUstate is NULL");
     /* check the bytes by reading them into a scratch copy of the instance */
     memset(&probe, 0, sizeof probe);
     probe.magic = MAV_MAGIC;
     probe.md = calloc(1, sizeof(MODEL_DATA_TYPE));
-    if (!probe.md) return mav_fatal(m, "fmi2DeSerializeFMUstate");
-    bad = mav_deserialize(&probe, (const unsigned char *)serializedState, size, &why) != 0;
+    if (!probe.md) return mav_fatal(m, call);
+    bad = mav_deserialize(&probe, serializedState, size, &why) != 0;
     mav_release_data(&probe);
-    if (bad) return mav_refuse(m, "fmi2DeSerializeFMUstate", "refused: %s", why);
+    if (bad) return mav_refuse(m, call, "refused: %s", why);
     st = (MavState *)calloc(1, sizeof *st);
     if (st) st->data = (unsigned char *)malloc(size ? size : 1);
     if (!st || !st->data) {
         free(st);
-        return mav_fatal(m, "fmi2DeSerializeFMUstate");
+        return mav_fatal(m, call);
     }
     st->magic = MAV_STATE_MAGIC;
     memcpy(st->data, serializedState, size);
     st->size = size;
     *FMUstate = st;
-    return fmi2OK;
+    return MAV_OK;
 }
+
+#ifndef MAV_FMI3
+/* ================================================================== the FMI 2.0 API */
+/* ------------------------------------------------------------------ FMI: common */
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn,
+                                           size_t nCategories, const fmi2String categories[]) {
+    BEGIN("fmi2SetDebugLogging", ALL_BUT_FATAL)
+    (void)st_;
+    return mav_debug_logging(m, "fmi2SetDebugLogging", loggingOn != fmi2False, nCategories,
+                             categories);
+}
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                          fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions,
+                                          fmi2Boolean visible, fmi2Boolean loggingOn) {
+    MavInstance *m;
+    const char *name = instanceName ? instanceName : "";
+    (void)visible;
+    if (!functions || !functions->logger) return NULL; /* nobody to tell */
+#define INSTANTIATE_FAILS(...)                                                             \
+    do {                                                                                   \
+        char *t_ = mav_format(__VA_ARGS__);                                                \
+        functions->logger(functions->componentEnvironment, name, fmi2Error,                \
+                          "logStatusError", "%s", t_ ? t_ : "fmi2Instantiate failed");      \
+        free(t_);                                                                          \
+        return NULL;                                                                       \
+    } while (0)
+    if (!instanceName || !instanceName[0])
+        INSTANTIATE_FAILS("%s fmi2Instantiate: instanceName must be a non-empty string "
+                          "(FMI 2.0 section 2.1.5)", MAV_MODEL_NAME);
+    if (fmuType != fmi2CoSimulation)
+        INSTANTIATE_FAILS("%s '%s' fmi2Instantiate: fmuType %d is not fmi2CoSimulation (%d): "
+                          "this FMU implements co-simulation only", MAV_MODEL_NAME, name,
+                          (int)fmuType, (int)fmi2CoSimulation);
+    if (!fmuGUID || strcmp(fmuGUID, MAV_GUID) != 0)
+        INSTANTIATE_FAILS("%s '%s' fmi2Instantiate: fmuGUID '%s' is not this binary's GUID "
+                          "'%s': the modelDescription.xml and the binary are from different "
+                          "builds", MAV_MODEL_NAME, name, fmuGUID ? fmuGUID : "(NULL)",
+                          MAV_GUID);
+#undef INSTANTIATE_FAILS
+    m = mav_new_instance(instanceName, fmuResourceLocation, loggingOn != fmi2False);
+    if (!m) {
+        functions->logger(functions->componentEnvironment, name, fmi2Fatal,
+                          "logStatusFatal", "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    m->logger = functions->logger;
+    m->env = functions->componentEnvironment;
+    mav_trace(m, "fmi2Instantiate(GUID %s, resources %s)", fmuGUID,
+              fmuResourceLocation ? fmuResourceLocation : "(NULL)");
+    return m;
+}
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    MavInstance *m = mav_of(c);
+    if (!m) return;
+    mav_trace(m, "fmi2FreeInstance()");
+    mav_free_instance(m);
+}
+
+/* ------------------------------------------------------------------ initialisation */
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                                           fmi2Real tolerance, fmi2Real startTime,
+                                           fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    char a[40];
+    BEGIN("fmi2SetupExperiment", MAV_BIT(MAV_INSTANTIATED))
+    (void)toleranceDefined;
+    (void)tolerance;
+    (void)stopTimeDefined;
+    (void)stopTime;
+    if (mav_wants(m, MAV_LOG_CALLS))
+        mav_trace(m, "fmi2SetupExperiment(startTime=%s)", mav_repr(startTime, a));
+    if (m->setup_done)
+        return mav_refuse(m, "fmi2SetupExperiment", "called twice; fmi2SetupExperiment is "
+                                                   "allowed once, in state Instantiated (%s)",
+                          RULE_STATES);
+    if (!isfinite(startTime))
+        return mav_refuse(m, "fmi2SetupExperiment", "startTime = %s s is not finite",
+                          mav_repr(startTime, a));
+    m->t0 = startTime;
+    m->setup_done = 1;
+    return st_;
+}
+
+FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    BEGIN("fmi2EnterInitializationMode", MAV_BIT(MAV_INSTANTIATED))
+    mav_trace(m, "fmi2EnterInitializationMode()");
+    mav_enter_initialization(m);
+    return st_;
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    BEGIN("fmi2ExitInitializationMode", MAV_BIT(MAV_INITIALIZATION))
+    (void)st_;
+    mav_trace(m, "fmi2ExitInitializationMode()");
+    return mav_exit_initialization(m, "fmi2ExitInitializationMode");
+}
+
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
+    BEGIN("fmi2Terminate", MAV_BIT(MAV_STEP))
+    mav_trace(m, "fmi2Terminate()");
+    m->state = MAV_TERMINATED;
+    return st_;
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
+    BEGIN("fmi2Reset", ALL_BUT_FATAL)
+    (void)st_;
+    mav_trace(m, "fmi2Reset()");
+    return mav_reset(m, "fmi2Reset");
+}
+
+/* ------------------------------------------------------------------ get / set */
+#define GETTER(FN, CTYPE, TYPE, STORE, CONV)                                                 \
+    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,  \
+                              CTYPE value[]) {                                             \
+        size_t k;                                                                          \
+        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
+        mav_trace(m, #FN "(nvr=%zu)", nvr);                                                \
+        mav_refresh(m);                                                                    \
+        if (!mav_check_vrs(m, #FN, vr, nvr, TYPE, 0, &st_)) return st_;                    \
+        if (nvr > 0 && !value) return mav_refuse(m, #FN, "the value array is NULL");      \
+        for (k = 0; k < nvr; ++k) value[k] = CONV(m->STORE[MAV_VARS[vr[k]].slot]);          \
+        return fmi2OK;                                                                     \
+    }
+#define AS_IS(x) (x)
+GETTER(fmi2GetReal, fmi2Real, MAV_REAL, r, AS_IS)
+GETTER(fmi2GetInteger, fmi2Integer, MAV_INTEGER, i, AS_IS)
+GETTER(fmi2GetBoolean, fmi2Boolean, MAV_BOOLEAN, b, AS_IS)
+GETTER(fmi2GetString, fmi2String, MAV_STRING, s, AS_IS)
+
+#define SETTER(FN, CTYPE, TYPE, STORE, CONV)                                                 \
+    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,  \
+                              const CTYPE value[]) {                                       \
+        size_t k;                                                                          \
+        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
+        mav_trace(m, #FN "(nvr=%zu)", nvr);                                                \
+        if (!mav_check_vrs(m, #FN, vr, nvr, TYPE, 1, &st_)) return st_;                    \
+        if (nvr > 0 && !value) return mav_refuse(m, #FN, "the value array is NULL");      \
+        for (k = 0; k < nvr; ++k) m->STORE[MAV_VARS[vr[k]].slot] = CONV(value[k]);          \
+        if (m->state == MAV_INITIALIZATION) m->stale = 1; /* the outputs follow (get) */   \
+        return fmi2OK;                                                                     \
+    }
+#define AS_BOOL(x) ((x) != fmi2False ? MAV_TRUE : MAV_FALSE)
+SETTER(fmi2SetReal, fmi2Real, MAV_REAL, r, AS_IS)
+SETTER(fmi2SetInteger, fmi2Integer, MAV_INTEGER, i, AS_IS)
+SETTER(fmi2SetBoolean, fmi2Boolean, MAV_BOOLEAN, b, AS_BOOL)
+
+FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[],
+                                     size_t nvr, const fmi2String value[]) {
+    BEGIN("fmi2SetString", ALL_BUT_FATAL)
+    (void)st_;
+    mav_trace(m, "fmi2SetString(nvr=%zu)", nvr);
+    return mav_set_strings(m, "fmi2SetString", vr, nvr, value);
+}
+
+/* ------------------------------------------------------------------ stepping */
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                                  fmi2Real communicationStepSize,
+                                  fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    MavInstance *m = mav_of(c);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!m) return fmi2Error;
+    return mav_do_step(m, currentCommunicationPoint, communicationStepSize);
+}
+
+FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
+    BEGIN("fmi2CancelStep", NOT_ERROR)
+    return mav_refuse(m, "fmi2CancelStep", "refused: fmi2DoStep never returns fmi2Pending "
+                                           "here, so there is no step to cancel (FMI 2.0 "
+                                           "section 4.2.2)");
+}
+
+FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c,
+                                                   const fmi2ValueReference vr[], size_t nvr,
+                                                   const fmi2Integer order[],
+                                                   const fmi2Real value[]) {
+    BEGIN("fmi2SetRealInputDerivatives", NOT_ERROR)
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return mav_refuse(m, "fmi2SetRealInputDerivatives",
+                      "refused: canInterpolateInputs = false (inputs are held over a step)");
+}
+
+FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c,
+                                                    const fmi2ValueReference vr[], size_t nvr,
+                                                    const fmi2Integer order[],
+                                                    fmi2Real value[]) {
+    BEGIN("fmi2GetRealOutputDerivatives", NOT_ERROR)
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return mav_refuse(m, "fmi2GetRealOutputDerivatives",
+                      "refused: maxOutputDerivativeOrder = 0 (no output derivatives)");
+}
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+                                                    const fmi2ValueReference vUnknown_ref[],
+                                                    size_t nUnknown,
+                                                    const fmi2ValueReference vKnown_ref[],
+                                                    size_t nKnown, const fmi2Real dvKnown[],
+                                                    fmi2Real dvUnknown[]) {
+    BEGIN("fmi2GetDirectionalDerivative", NOT_ERROR)
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    return mav_refuse(m, "fmi2GetDirectionalDerivative",
+                      "refused: providesDirectionalDerivative = false");
+}
+
+/* fmi2Get<Type>Status: the status kind KNOWN (an expression of s, 0: none) answered
+ * with ANSWER; any other kind, or value NULL, fmi2Discard with a logStatusDiscard line
+ * "<FN>: <WHY>" */
+#define STATUS_GETTER(FN, CTYPE, KNOWN, ANSWER, WHY)                                        \
+    FMI2_Export fmi2Status FN(fmi2Component c, const fmi2StatusKind s, CTYPE *value) {     \
+        BEGIN(#FN, ALL_BUT_FATAL)                                                          \
+        (void)s;                                                                           \
+        if ((KNOWN) && value) {                                                            \
+            *value = (ANSWER);                                                             \
+            return fmi2OK;                                                                 \
+        }                                                                                  \
+        mav_emit(m, fmi2Discard, MAV_LOG_DISCARD, #FN ": " WHY);                           \
+        return fmi2Discard;                                                                \
+    }
+STATUS_GETTER(fmi2GetStatus, fmi2Status, 0, fmi2OK, "no asynchronous step (fmi2DoStep never "
+              "returns fmi2Pending): no status to give")
+STATUS_GETTER(fmi2GetRealStatus, fmi2Real, s == fmi2LastSuccessfulTime,
+              m->t_next /* where the last successful step ended */,
+              "only fmi2LastSuccessfulTime is available")
+STATUS_GETTER(fmi2GetIntegerStatus, fmi2Integer, 0, 0, "no integer status")
+STATUS_GETTER(fmi2GetBooleanStatus, fmi2Boolean, s == fmi2Terminated,
+              fmi2False /* the FMU never asks to end the simulation */,
+              "only fmi2Terminated is available")
+STATUS_GETTER(fmi2GetStringStatus, fmi2String, 0, NULL, "no string status")
+
+/* ------------------------------------------------------------------ FMU state */
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN("fmi2GetFMUstate", NOT_ERROR)
+    (void)st_;
+    return mav_state_get(m, "fmi2GetFMUstate", FMUstate);
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    BEGIN("fmi2SetFMUstate", ALL_BUT_FATAL)
+    (void)st_;
+    return mav_state_set(m, "fmi2SetFMUstate", FMUstate);
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    MavInstance *m = mav_of(c);
+    if (!m) return fmi2Error;
+    return mav_state_free(m, "fmi2FreeFMUstate", FMUstate);
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate,
+                                                  size_t *size) {
+    BEGIN("fmi2SerializedFMUstateSize", ALL_BUT_FATAL)
+    (void)st_;
+    return mav_state_size(m, "fmi2SerializedFMUstateSize", FMUstate, size);
+}
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
+                                             fmi2Byte serializedState[], size_t size) {
+    BEGIN("fmi2SerializeFMUstate", ALL_BUT_FATAL)
+    (void)st_;
+    return mav_state_serialize(m, "fmi2SerializeFMUstate", FMUstate,
+                               (unsigned char *)serializedState, size,
+                               "fmi2SerializedFMUstateSize");
+}
+
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c,
+                                               const fmi2Byte serializedState[], size_t size,
+                                               fmi2FMUstate *FMUstate) {
+    BEGIN("fmi2DeSerializeFMUstate", ALL_BUT_FATAL)
+    (void)st_;
+    return mav_state_deserialize(m, "fmi2DeSerializeFMUstate",
+                                 (const unsigned char *)serializedState, size, FMUstate);
+}
+#endif /* !MAV_FMI3: the FMI 2.0 API */

@@ -426,7 +426,7 @@ static int model_configure(MavInstance *m) {
     c.chi_course = strcmp(V_chi_source, SUP_CHI_COURSE) == 0;
     c.feasibility_always = strcmp(V_feasibility, SUP_FEASIBILITY_ALWAYS) == 0;
     c.arming_closing = strcmp(V_missed_arming, SUP_ARMING_CLOSING) == 0;
-    c.rollhold_extend = V_rollhold_extend != fmi2False;
+    c.rollhold_extend = V_rollhold_extend != MAV_FALSE;
     free(d->wp);
     free(d->statuses);
     *d = c; /* the state is set by model_initial */
@@ -515,7 +515,7 @@ static void model_output(MavInstance *m, double t) {
     V_phi_ref = (d->mission_complete || d->mode == SUP_MODE_IGC || d->extending)
                     ? 0.0 : copysign(d->phi_r, g.rho);
     V_waypoint_index = d->waypoint_index;
-    V_mission_complete = d->mission_complete ? fmi2True : fmi2False;
+    V_mission_complete = d->mission_complete ? MAV_TRUE : MAV_FALSE;
     V_n_reached = d->n_reached;
     V_n_infeasible = d->n_infeasible;
     V_n_missed = d->n_missed;
