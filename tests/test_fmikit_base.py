@@ -124,7 +124,7 @@ def test_model_description_units_structure_and_flags():
     assert initial == ["2", "3", "4", "6"]  # outputs + calculatedParameter k
     cs = root.find("CoSimulation").attrib
     assert cs["canGetAndSetFMUstate"] == cs["canSerializeFMUstate"] == "true"
-    assert cs["needsExecutionTool"] == "false"
+    assert cs["needsExecutionTool"] == "true"  # CPython with numpy in the host process
     assert root.find("DefaultExperiment").get("stepSize") == "0.02"
     cs = Stateless(instance_name="b").to_xml().find("CoSimulation").attrib
     assert cs["canGetAndSetFMUstate"] == "false"  # no snapshot/restore: not claimed

@@ -63,7 +63,10 @@ def _differences(py: ET.Element, nat: ET.Element, decl) -> dict[str, list[str]]:
     if py_children != nat_children:
         add("unexpected", f"children {py_children} != {nat_children}")
     cs_p, cs_n = py.find("CoSimulation"), nat.find("CoSimulation")
-    if cs_p.attrib != cs_n.attrib:
+    if cs_p.get("needsExecutionTool") == "true" and cs_n.get("needsExecutionTool") == "false":
+        add("needsExecutionTool", "pythonfmu: true (CPython in the host), native: false")
+    if {k: v for k, v in cs_p.attrib.items() if k != "needsExecutionTool"} != \
+            {k: v for k, v in cs_n.attrib.items() if k != "needsExecutionTool"}:
         add("unexpected", f"CoSimulation {cs_p.attrib} != {cs_n.attrib}")
     if [c.tag for c in cs_p] != [] or [c.tag for c in cs_n] != ["SourceFiles"]:
         add("unexpected", "CoSimulation children")
@@ -120,7 +123,8 @@ def test_the_built_native_plant_carries_the_generated_description(built_fmus):
     diff = _differences(_xml_of_fmu(built_fmus("MavPlant")), nat, DECLARATION)
     assert "unexpected" not in diff, diff["unexpected"]
     assert set(diff) == {"guid", "generationTool", "generationDateAndTime", "description",
-                         "LogCategories", "SourceFiles", "start"} <= set(INTENDED_DIFFERENCES)
+                         "LogCategories", "SourceFiles", "start",
+                         "needsExecutionTool"} <= set(INTENDED_DIFFERENCES)
     assert "Native C: needs no Python" in nat.get("description")
     # the plant's start values differ in their text only ("0" / "0.0"); the supervisor's
     # R_min and phi_r are doubles that %.16g does not round-trip:

@@ -8,6 +8,7 @@ units and sources).
 
 from __future__ import annotations
 
+from environment.noise import MAX_SEED
 from environment.params import DEFAULTS
 from fmikit.component import Declaration, integer, real, string
 
@@ -24,6 +25,7 @@ DECLARATION = Declaration(
                  "noise) and discrete 1-cosine gusts"),
     step=_D["sample_period"],
     variable_step=True,
+    internal_step=_D["sample_period"],  # samples at k * sample_period
     variables=(
         real("h", "input", "m",
              "aircraft altitude above home (h = -down), used by the wind shear only", 20.0),
@@ -51,10 +53,10 @@ DECLARATION = Declaration(
              0.0),
         integer("seed", "parameter",
                 "noise seed, 0 .. 2^31 - 1: equal seeds give bit-identical turbulence",
-                _D["seed"]),
+                _D["seed"], min=0, max=MAX_SEED),
         real("sample_period", "parameter", "s",
              "turbulence and gust sample period (samples at k * sample_period)",
-             _D["sample_period"]),
+             _D["sample_period"], min=0.0),
         real("mean_wind_north", "parameter", "m/s",
              "steady wind north at shear_altitude, relative to NED", _D["mean_wind_north"]),
         real("mean_wind_east", "parameter", "m/s",
@@ -69,15 +71,15 @@ DECLARATION = Declaration(
              "altitude at which the wind is mean_wind_*", _D["shear_altitude"]),
         real("w20", "parameter", "m/s",
              "wind speed at 20 ft (6.1 m) setting the MIL-F-8785C intensities; 0: none",
-             _D["w20"]),
+             _D["w20"], min=0.0),
         real("altitude", "parameter", "m",
              "altitude of the turbulence intensities and scale lengths (10 to 1000 ft)",
              _D["altitude"]),
         real("airspeed", "parameter", "m/s",
              "airspeed V of the frozen-field hypothesis (time = distance / V)",
-             _D["airspeed"]),
+             _D["airspeed"], min=0.0),
         real("wingspan", "parameter", "m", "wing span b for the angular turbulence",
-             _D["wingspan"]),
+             _D["wingspan"], min=0.0),
         real("turbulence_axis", "parameter", "rad",
              "azimuth of u_g, clockwise from north (MIL-F-8785C low altitude: along the "
              "mean wind)", _D["turbulence_axis"]),
@@ -91,10 +93,13 @@ DECLARATION = Declaration(
                "1-cosine gusts 'start,duration,north,east,down;...' [s, s, m/s x3: the "
                "peak vector]", _D["gusts"]),
         *(real(f"turb_sigma_{a}", "calculatedParameter", "m/s",
-               f"intensity of {a}_g in use (explicit or MIL-F-8785C)", 0.0) for a in "uvw"),
+               f"intensity of {a}_g in use (explicit or MIL-F-8785C)", 0.0, min=0.0)
+          for a in "uvw"),
         *(real(f"turb_scale_{a}", "calculatedParameter", "m",
-               f"scale length L_{a} in use (explicit or MIL-F-8785C)", 0.0) for a in "uvw"),
+               f"scale length L_{a} in use (explicit or MIL-F-8785C)", 0.0, min=0.0)
+          for a in "uvw"),
         *(real(f"turb_sigma_{a}", "calculatedParameter", "rad/s",
-               f"standard deviation of {a}_g (from the forming filter)", 0.0) for a in "pqr"),
+               f"standard deviation of {a}_g (from the forming filter)", 0.0, min=0.0)
+          for a in "pqr"),
     ),
 )

@@ -260,6 +260,7 @@ class MavFmuBase(Fmi2Slave):
         super().__init__(**kwargs)
         self._units: dict[str, str] = {}
         self._real_attrs: dict[str, dict[str, Any]] = {}  # min/max/displayUnit per Real
+        self._int_attrs: dict[str, dict[str, int]] = {}  # min/max per Integer
         self._failure: str | None = None
         self._fmi_stale = False  # inputs set in initialization mode since the outputs were made
         self._vr_plans: dict[tuple, tuple[tuple[str, ...], Any, frozenset[int]]] = {}
@@ -300,6 +301,7 @@ class MavFmuBase(Fmi2Slave):
         min: float | None = None,  # noqa: A002 (the FMI attribute names)
         max: float | None = None,  # noqa: A002
         display_unit: str | None = None,
+        nominal: float | None = None,
     ) -> Real:
         """Register Real `name` bound to `self.<name>`; `unit` must be a key of UNITS.
 
@@ -324,6 +326,12 @@ class MavFmuBase(Fmi2Slave):
                 attrs[key] = float(value)
         if min is not None and max is not None and not min <= max:
             raise FmuDefinitionError(f"Real {name!r}: min {min!r} > max {max!r}")
+        if nominal is not None:
+            if not (isinstance(nominal, int | float) and math.isfinite(nominal)
+                    and nominal > 0):
+                raise FmuDefinitionError(f"Real {name!r}: nominal must be a finite number "
+                                         f"> 0, got {nominal!r}")
+            attrs["nominal"] = float(nominal)
         if display_unit is not None:
             if display_unit not in DISPLAY_UNITS.get(unit, {}):
                 raise FmuDefinitionError(
@@ -342,9 +350,14 @@ class MavFmuBase(Fmi2Slave):
         return var
 
     def add_integer(self, name, causality, description, variability=None, initial=None,
-                    start=None) -> Integer:
-        """Register Integer `name` (outputs and locals are `discrete`); no unit in FMI 2.0."""
-        return self._add(Integer, name, causality, description, variability, initial, start)
+                    start=None, *, min=None, max=None) -> Integer:  # noqa: A002
+        """Register Integer `name` (outputs and locals are `discrete`); no unit in FMI 2.0;
+        `min`/`max`: its range (inclusive)."""
+        var = self._add(Integer, name, causality, description, variability, initial, start)
+        attrs = {k: int(v) for k, v in (("min", min), ("max", max)) if v is not None}
+        if attrs:
+            self._int_attrs[name] = attrs
+        return var
 
     def add_boolean(self, name, causality, description, variability=None, initial=None,
                     start=None) -> Boolean:
@@ -848,7 +861,9 @@ class MavFmuBase(Fmi2Slave):
                      else cls.host_requirements)
         stateful = str(self.supports_state()).lower()
         cs = root.find("CoSimulation")
-        cs.set("needsExecutionTool", "false")
+        # the host must embed CPython >= 3.11 with numpy (host_requirements): the
+        # execution tool FMI 2.0 section 4.3.1 means, which runs the FMU's code
+        cs.set("needsExecutionTool", "true")
         cs.set("canHandleVariableCommunicationStepSize",
                str(self.can_handle_variable_step).lower())
         cs.set("canGetAndSetFMUstate", stateful)
@@ -867,6 +882,10 @@ class MavFmuBase(Fmi2Slave):
                 real.set("unit", self._units[var.name])
                 for key, value in self._real_attrs.get(var.name, {}).items():
                     real.set(key, value if key == "displayUnit" else repr(value))
+            elif isinstance(var, Integer) and var.name in self._int_attrs:
+                node_int = node.find("Integer")
+                for key, value in self._int_attrs[var.name].items():
+                    node_int.set(key, str(value))
 
         root.remove(root.find("ModelStructure"))
         structure = SubElement(root, "ModelStructure")

@@ -742,8 +742,28 @@ on PATH. No macOS binary.</li>
 {_HOST_RULES}
 {documentation_model_html(md)}</body></html>
 """
+    # needsExecutionTool = true: FMI 2.0 (section 2.4) asks for the external resources in
+    # documentation/externalDependencies.{txt|html}
+    deps = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{e(md.modelName)}: external
+dependencies</title></head>
+<body>
+<h1>{e(md.modelName)}: what the host must provide (needsExecutionTool = true)</h1>
+<ul>
+<li>CPython &gt;= {py} embedded in the host process: the FMU's binary (pythonfmu 0.7.0)
+runs the FMU's Python code in the host's interpreter.</li>
+<li>Python packages: {e(", ".join(spec.requirements) or "none")} (resources/requirements.txt),
+importable by that interpreter.</li>
+<li>Linux, non-Python hosts: LD_PRELOAD of libpython3.X.so and PYTHONHOME/PYTHONPATH;
+Windows: python3.dll on PATH; no macOS binary.</li>
+</ul>
+<p>The native build of the same component (fmus/native, where it exists) needs none of
+this.</p>
+</body></html>
+"""
     with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as z:
         z.writestr("documentation/index.html", page)
+        z.writestr("documentation/externalDependencies.html", deps)
         if meta.license_text:
             z.writestr("documentation/licenses/license.txt", meta.license_text)
 

@@ -65,7 +65,11 @@ class Var:
         initialisation).
     variability: None for the FMI default of the causality ("fixed" for parameters,
         "continuous" Reals / "discrete" others), or "constant" / "tunable" / "discrete".
-    min, max: the variable's range (Reals), written to the modelDescription.
+    min, max: the variable's range (Reals and Integers, inclusive: FMI's min <= value <=
+        max), written to the modelDescription (FMI 2.0 and 3.0). A bound the component
+        checks strictly (r_t > 0) is declared as its infimum (min = 0) and the description
+        says "> 0"; the component still refuses the bound itself.
+    nominal: the magnitude of a Real (> 0), for a solver's scaling or a plot's axes.
     display_unit: a non-SI unit for display ("deg"), written to the modelDescription.
     """
 
@@ -79,6 +83,7 @@ class Var:
     min: float | None = None
     max: float | None = None
     display_unit: str | None = None
+    nominal: float | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):
@@ -96,6 +101,35 @@ class Var:
             raise FmuDefinitionError(f"variable {self.name!r} has no description")
         if self.causality in ("input", "parameter") and self.start is None:
             raise FmuDefinitionError(f"{self.causality} {self.name!r} needs a start value")
+        self._check_range()
+
+    def _check_range(self) -> None:
+        bounds = {k: getattr(self, k) for k in ("min", "max", "nominal")
+                  if getattr(self, k) is not None}
+        if not bounds:
+            return
+        if self.type not in ("Real", "Integer"):
+            raise FmuDefinitionError(f"variable {self.name!r}: a {self.type} has no "
+                                     f"{'/'.join(bounds)}")
+        if self.nominal is not None and self.type != "Real":
+            raise FmuDefinitionError(f"variable {self.name!r}: only a Real has a nominal")
+        for key, value in bounds.items():
+            ok = isinstance(value, int | float) and not isinstance(value, bool) \
+                and math.isfinite(value)
+            if self.type == "Integer":
+                ok = ok and float(value).is_integer()
+            if not ok or (key == "nominal" and value <= 0):
+                raise FmuDefinitionError(f"variable {self.name!r}: {key} must be a finite "
+                                         f"{'integer' if self.type == 'Integer' else 'number'}"
+                                         f"{' > 0' if key == 'nominal' else ''}, got {value!r}")
+        lo = -math.inf if self.min is None else self.min
+        hi = math.inf if self.max is None else self.max
+        if lo > hi:
+            raise FmuDefinitionError(f"variable {self.name!r}: min {self.min!r} > max "
+                                     f"{self.max!r}")
+        if self.start is not None and not lo <= self.default <= hi:
+            raise FmuDefinitionError(f"variable {self.name!r}: start {self.start!r} is outside "
+                                     f"[{self.min}, {self.max}]")
 
     @property
     def default(self) -> Any:
@@ -141,6 +175,10 @@ class Declaration:
     step: default communication step [s] (DefaultExperiment stepSize).
     variable_step: canHandleVariableCommunicationStepSize (False: only `step` itself).
     variables: in value-reference order (the FMU registers them in this order).
+    internal_step: the fixed period [s] the component samples at internally, at its
+        default parameters, when it handles any communication step (a sampled component
+        with variable_step = True); None: none, or `step` itself when variable_step is
+        False. FMI 3.0's fixedInternalStepSize (`fixed_internal_step`).
     """
 
     model_name: str
@@ -149,6 +187,7 @@ class Declaration:
     step: float
     variable_step: bool
     variables: tuple[Var, ...]
+    internal_step: float | None = None
     _by_name: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -162,6 +201,14 @@ class Declaration:
             self._by_name[v.name] = v
         if not (math.isfinite(self.step) and self.step > 0):
             raise FmuDefinitionError(f"{self.model_name}: step must be > 0 s, got {self.step}")
+
+    @property
+    def fixed_internal_step(self) -> float | None:
+        """The component's fixed internal step [s] (FMI 3.0 fixedInternalStepSize): its
+        own sample period, or None (an integrator that adapts to the step)."""
+        if self.internal_step is not None:
+            return self.internal_step
+        return None if self.variable_step else self.step
 
     def var(self, name: str) -> Var:
         """The variable `name` (KeyError naming the component when unknown)."""

@@ -63,8 +63,9 @@ class StepperSlave(MavFmuBase):
         self._y = decl.Outputs(*(decl.var(n).default for n in decl.outputs))
         super().__init__(**kwargs)
         for v in decl.variables:
-            extra = {"unit": v.unit, "min": v.min, "max": v.max,
-                     "display_unit": v.display_unit} if v.type == "Real" else {}
+            extra = {"unit": v.unit, "min": v.min, "max": v.max, "nominal": v.nominal,
+                     "display_unit": v.display_unit} if v.type == "Real" else \
+                {"min": v.min, "max": v.max} if v.type == "Integer" else {}
             start = None if v.causality == "output" else v.default  # held in _y already
             getattr(self, _ADD[v.type])(v.name, v.causality, description=v.description,
                                         variability=v.variability, start=start, **extra)

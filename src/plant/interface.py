@@ -8,6 +8,8 @@ the `init_<name>` parameters are the initial values of exactly those slots.
 
 from __future__ import annotations
 
+from math import pi
+
 from fmikit.component import Declaration, integer, real, string
 from plant.dynamics import ground_velocity
 from plant.paper import INITIAL_ALTITUDE, PAPER_TRIM
@@ -47,6 +49,9 @@ DEFAULT_GPS_PERIOD = 1.0
 DEFAULT_SUBSTEP = 0.005
 
 
+#: nominal magnitudes (a solver's scaling, a plot's axes): the paper's trim and altitude
+_NOMINAL = {"u": PAPER_TRIM["u"], "h": INITIAL_ALTITUDE}
+
 #: the ground velocity (north, east) [m/s] of the initial state
 _V0 = ground_velocity(*(PAPER_INITIAL[n] for n in ("u", "v", "w", "phi", "theta", "psi")))
 
@@ -70,12 +75,18 @@ DECLARATION = Declaration(
         real("thrust_cmd", "input", "N", "thrust command", PAPER_TRIM["thrust"]),
         *(real(f"wind_{axis}", "input", "m/s", f"steady wind {axis}, relative to NED", 0.0)
           for axis in ("north", "east", "down")),
-        *(real(name, "output", _unit(name), desc, PAPER_INITIAL[name])
+        *(real(name, "output", _unit(name), desc, PAPER_INITIAL[name],
+               nominal=_NOMINAL.get(name))
           for name, (_slot, desc) in STATE_OUTPUTS.items()),
-        real("airspeed", "output", "m/s", "airspeed Va", PAPER_TRIM["airspeed"]),
-        real("alpha", "output", "rad", "angle of attack", PAPER_TRIM["alpha"]),
-        real("beta", "output", "rad", "sideslip angle", PAPER_TRIM["beta"]),
-        real("thrust", "output", "N", "applied (saturated) thrust", PAPER_TRIM["thrust"]),
+        # air data: |(u, v, w) - wind| >= 0, alpha = atan2, beta = asin (dynamics.air_data)
+        real("airspeed", "output", "m/s", "airspeed Va", PAPER_TRIM["airspeed"], min=0.0,
+             nominal=PAPER_TRIM["airspeed"]),
+        real("alpha", "output", "rad", "angle of attack", PAPER_TRIM["alpha"], min=-pi,
+             max=pi),
+        real("beta", "output", "rad", "sideslip angle", PAPER_TRIM["beta"], min=-pi / 2,
+             max=pi / 2),
+        real("thrust", "output", "N", "applied (saturated) thrust", PAPER_TRIM["thrust"],
+             nominal=PAPER_TRIM["thrust"]),
         real("gps_north", "output", "m", "GPS north, held between fixes", 0.0),
         real("gps_east", "output", "m", "GPS east, held between fixes", 0.0),
         real("gps_v_north", "output", "m/s",
@@ -84,16 +95,19 @@ DECLARATION = Declaration(
         real("gps_v_east", "output", "m/s",
              "GPS ground velocity east, NED, at the fix, held between fixes", _V0[1]),
         *(real(f"sat_time_{name}", "output", "s",
-               f"time with the {name} command at or beyond its limit", 0.0)
+               f"time with the {name} command at or beyond its limit", 0.0, min=0.0)
           for name in ("elevator", "rudder", "thrust")),
         *(real(f"init_{name}", "parameter", _unit(name),
                f"initial {name} (default: the paper's initial conditions)", value)
           for name, value in PAPER_INITIAL.items()),
-        real("gps_period", "parameter", "s", "GPS sample period", DEFAULT_GPS_PERIOD),
-        real("substep", "parameter", "s", "RK4 integration substep (at most)", DEFAULT_SUBSTEP),
+        # > 0 (stepper.configure): min is the infimum
+        real("gps_period", "parameter", "s", "GPS sample period", DEFAULT_GPS_PERIOD,
+             min=0.0),
+        real("substep", "parameter", "s", "RK4 integration substep (at most)", DEFAULT_SUBSTEP,
+             min=0.0),
         integer("compiled_kernel", "calculatedParameter",
                 "1: the compiled RK4 kernel shipped in the FMU runs; 0: the Python stepper "
-                "(no kernel for this platform; same results)", 0),
+                "(no kernel for this platform; same results)", 0, min=0, max=1),
         string("param_file", "parameter", "plant data file; empty: the packaged mav150.toml",
                ""),
     ),

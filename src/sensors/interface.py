@@ -8,6 +8,9 @@ sources): the "typical" errors of a small-UAV sensor set.
 
 from __future__ import annotations
 
+from math import pi
+
+from environment.noise import MAX_SEED
 from fmikit.component import Declaration, integer, real
 from sensors.params import CHANNELS, DEFAULTS
 
@@ -40,12 +43,14 @@ _WHAT = {"p": "roll rate", "q": "pitch rate", "r": "yaw rate", "phi": "roll angl
 def _channel_parameters(c: str):
     unit = UNITS[c]
     return (
-        real(f"noise_{c}", "parameter", unit, f"{_WHAT[c]}: white noise sigma", _D[f"noise_{c}"]),
+        real(f"noise_{c}", "parameter", unit, f"{_WHAT[c]}: white noise sigma", _D[f"noise_{c}"],
+             min=0.0),
         real(f"bias_{c}", "parameter", unit, f"{_WHAT[c]}: constant bias", _D[f"bias_{c}"]),
         real(f"bias_sigma_{c}", "parameter", unit,
-             f"{_WHAT[c]}: Gauss-Markov bias, stationary sigma", _D[f"bias_sigma_{c}"]),
+             f"{_WHAT[c]}: Gauss-Markov bias, stationary sigma", _D[f"bias_sigma_{c}"],
+             min=0.0),
         real(f"bias_tau_{c}", "parameter", "s",
-             f"{_WHAT[c]}: Gauss-Markov bias time constant", _D[f"bias_tau_{c}"]),
+             f"{_WHAT[c]}: Gauss-Markov bias time constant", _D[f"bias_tau_{c}"], min=0.0),
     )
 
 
@@ -58,6 +63,7 @@ DECLARATION = Declaration(
                  "seeded noise; zero errors pass the truth through unchanged)"),
     step=_D["sample_period"],
     variable_step=True,
+    internal_step=_D["sample_period"],  # samples at k * sample_period
     variables=(
         *(real(name, "input", unit, desc, 20.0 if name == "h" else 0.0)
           for name, (unit, desc) in TRUTH.items()),
@@ -70,31 +76,34 @@ DECLARATION = Declaration(
              "GPS ground velocity east, relative to NED, expressed in NED (held)", 0.0),
         real("gps_course", "output", "rad",
              "GPS course over ground atan2(gps_v_east, gps_v_north), clockwise from north "
-             "(held; meaningless at low ground speed)", 0.0),
+             "(held; meaningless at low ground speed)", 0.0, min=-pi, max=pi),
         integer("gps_fixes", "output",
-                "number of GPS fixes published so far (the initial fix counts one)", 1),
+                "number of GPS fixes published so far (the initial fix counts one)", 1,
+                min=1),
         *(real(f"{c}_meas", "output", UNITS[c], f"measured {_WHAT[c]} (truth + errors)", 0.0)
           for c in CHANNELS),
         integer("seed", "parameter",
-                "noise seed, 0 .. 2^31 - 1: equal seeds give bit-identical errors", _D["seed"]),
+                "noise seed, 0 .. 2^31 - 1: equal seeds give bit-identical errors", _D["seed"],
+                min=0, max=MAX_SEED),
         real("sample_period", "parameter", "s",
              "sample period of the rate, attitude, altitude and airspeed channels",
-             _D["sample_period"]),
+             _D["sample_period"], min=0.0),
         real("gps_period", "parameter", "s",
-             "GPS fix period (a multiple of sample_period)", _D["gps_period"]),
+             "GPS fix period (a multiple of sample_period)", _D["gps_period"], min=0.0),
         real("gps_latency", "parameter", "s",
              "GPS latency: a fix is published at the first sample at or after its time "
-             "plus this", _D["gps_latency"]),
+             "plus this", _D["gps_latency"], min=0.0),
         real("gps_noise", "parameter", "m", "GPS position white noise sigma, per axis",
-             _D["gps_noise"]),
+             _D["gps_noise"], min=0.0),
         real("gps_bias_sigma", "parameter", "m",
-             "GPS position Gauss-Markov bias, stationary sigma per axis", _D["gps_bias_sigma"]),
+             "GPS position Gauss-Markov bias, stationary sigma per axis", _D["gps_bias_sigma"],
+             min=0.0),
         real("gps_bias_tau", "parameter", "s", "GPS position Gauss-Markov time constant",
-             _D["gps_bias_tau"]),
+             _D["gps_bias_tau"], min=0.0),
         real("gps_vel_noise", "parameter", "m/s", "GPS velocity white noise sigma, per axis",
-             _D["gps_vel_noise"]),
+             _D["gps_vel_noise"], min=0.0),
         *(v for c in CHANNELS for v in _channel_parameters(c)),
         real("gps_latency_used", "calculatedParameter", "s",
-             "latency in effect: gps_latency rounded up to the sample grid", 0.0),
+             "latency in effect: gps_latency rounded up to the sample grid", 0.0, min=0.0),
     ),
 )
