@@ -409,9 +409,32 @@ static int mav_check_vrs(MavInstance *m, const char *call, const MavValueReferen
     for (k = 0; k < nvr; ++k) {
         const MavVar *v;
         if (vr[k] >= (MavValueReference)MAV_N_VARS) {
+#ifdef MAV_INDEPENDENT_VR
+            if (vr[k] == MAV_INDEPENDENT_VR) { /* FMI 3.0's independent variable, time */
+                if (type != MAV_REAL) {
+                    *st = mav_refuse(m, call, "value reference %u is 'time', a %s, not a %s: "
+                                              "use " MAV_API "%s%s", (unsigned)vr[k],
+                                     MAV_TYPE_NAMES[MAV_REAL], mav_type_name(type),
+                                     set ? "Set" : "Get", MAV_TYPE_NAMES[MAV_REAL]);
+                    return 0;
+                }
+                if (set) {
+                    *st = mav_refuse(m, call, "refused: 'time' (vr %u) is the independent "
+                                              "variable; it can never be set (the host gives "
+                                              "the time to fmi3EnterInitializationMode and "
+                                              "fmi3DoStep); the value was not applied",
+                                     (unsigned)vr[k]);
+                    return 0;
+                }
+                continue;
+            }
+#define MAV_LAST_VR MAV_N_VARS
+#else
+#define MAV_LAST_VR (MAV_N_VARS - 1)
+#endif
             *st = mav_refuse(m, call, "unknown value reference %u (%s has value references "
                                       "0..%d; " MAV_TXT_VR_RULE ")",
-                             (unsigned)vr[k], MAV_MODEL_NAME, MAV_N_VARS - 1);
+                             (unsigned)vr[k], MAV_MODEL_NAME, MAV_LAST_VR);
             return 0;
         }
         v = &MAV_VARS[vr[k]];
