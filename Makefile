@@ -23,6 +23,7 @@ fmus: $(STAMP)
 	@echo "make: building the FMUs into fmus/"
 	$(PY) build_fmus.py --out fmus
 	$(PY) build_fmus.py --native --out fmus/native
+	$(PY) build_fmus.py --native --fmi 3 --out fmus/native3
 
 demo: $(STAMP) fmus
 	@echo "make: flying the 100 m x 200 m rectangle through the three FMUs -> results/rectangle/"
@@ -45,4 +46,4 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks build_fmus.py
 
 clean:
-	rm -rf $(VENV) results fmus/*.fmu fmus/native
+	rm -rf $(VENV) results fmus/*.fmu fmus/native fmus/native3 fmus/cross

@@ -1,7 +1,9 @@
 """The mav-igc FMUs and the `build` sub-command (same code as `build_fmus.py`).
 
 `--native` builds the native C FMUs of the components `native.SPECS` lists (no Python
-at run time; see src/native/) instead of the pythonfmu ones, by default into fmus/native.
+at run time; see src/native/) instead of the pythonfmu ones, by default into fmus/native;
+with `--fmi 3` their FMI 3.0 builds, by default into fmus/native3; `--platforms` adds
+cross-compiled binaries (zig, native.cross) for more platforms to the same archives.
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ class _DefaultOut(str):
 
 NATIVE_OUT = "fmus/native"
 """Where `--native` builds by default."""
+NATIVE3_OUT = "fmus/native3"
+"""Where `--native --fmi 3` builds by default."""
 
 
 def add_arguments_build(parser: argparse.ArgumentParser) -> None:
@@ -73,6 +77,14 @@ def add_arguments_build(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--native", action="store_true",
                         help="build the native C FMUs (no Python at run time) instead of "
                              "the pythonfmu ones")
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                        help="FMI version of the native FMUs (default 2; 3 needs --native; "
+                             f"default --out {NATIVE3_OUT})")
+    parser.add_argument("--platforms", metavar="PLATFORM", nargs="+",
+                        help="with --native: cross-compile binaries for these platforms "
+                             "with zig (pip install ziglang): x86_64-linux (glibc 2.17), "
+                             "aarch64-linux, x86_64-windows, x86_64-darwin, aarch64-darwin, "
+                             "or all; without it: this platform, the local C compiler")
 
 
 def run_build(args: argparse.Namespace) -> int:
@@ -84,13 +96,26 @@ def run_build(args: argparse.Namespace) -> int:
     from fmikit.paths import check_dir_out
 
     native = getattr(args, "native", False)
+    fmi = getattr(args, "fmi", 2)
+    platforms = getattr(args, "platforms", None)
     out = args.out
+    if (fmi != 2 or platforms) and not native:
+        raise InputError("--fmi 3 and --platforms are for the native FMUs: add --native "
+                         "(the pythonfmu builds are FMI 2.0, for this platform)")
     if native:
         from native import SPECS as NATIVE
         from native.build import build_native_fmu
 
+        targets = None
+        if platforms:
+            from native.cross import resolve_targets, zig_command, zig_version
+
+            targets = resolve_targets(platforms)
+            zig_command()  # ZigMissing (an InputError) in one line when zig is absent
+            print(f"cross-compiling with zig {zig_version()} for "
+                  f"{', '.join(t.name for t in targets)}")
         if isinstance(out, _DefaultOut):
-            out = NATIVE_OUT
+            out = NATIVE3_OUT if fmi == 3 else NATIVE_OUT
         names = args.only or list(NATIVE)
         missing = [n for n in names if n not in NATIVE]
         if missing:
@@ -98,7 +123,7 @@ def run_build(args: argparse.Namespace) -> int:
                              f"{', '.join(NATIVE)}); build those without --native")
 
         def build_one(name):
-            return build_native_fmu(NATIVE[name], out)
+            return build_native_fmu(NATIVE[name], out, fmi=fmi, targets=targets)
     else:
         names = args.only or list(SPECS)
 

@@ -117,7 +117,7 @@ def cross_compile(target: Target, source: Path, include: list[Path], out: Path,
                   cflags) -> list[str]:
     """Compile `source` into the shared library `out` for `target`; the command run.
     FmuBuildError with zig's output on failure (a warning counts)."""
-    cmd = [*zig_command(), "cc", "-target", target.zig, *target_flags(target, cflags),
+    cmd = [*zig_command(), "cc", "-target", target.zig, "-g0", *target_flags(target, cflags),
            *[f"-I{d}" for d in include], str(source), "-o", str(out)]
     if target.os != "windows":
         cmd.append("-lm")
@@ -126,8 +126,8 @@ def cross_compile(target: Target, source: Path, include: list[Path], out: Path,
     if proc.returncode != 0 or "warning" in proc.stderr:
         raise FmuBuildError(f"zig cc -target {target.zig} failed ({proc.returncode}):\n"
                             f"{' '.join(cmd)}\n{proc.stderr.strip()[:4000]}")
-    for junk in (out.with_suffix(".lib"), out.with_suffix(".pdb")):  # windows import lib
-        if junk.exists():
+    for pattern in ("*.lib", "*.pdb"):  # a Windows DLL's import library, debug data
+        for junk in out.parent.glob(pattern):
             junk.unlink()
     return cmd
 
