@@ -1,10 +1,11 @@
-"""The FMI executor: runs a `System` on fmpy's low-level FMI 2.0 API.
+"""The FMI executor: runs a `System` on fmpy's low-level FMI 2.0 and 3.0 APIs.
 
 Lifecycle (per component, in `System.components` order)::
 
-    extract -> FMU2Slave -> instantiate (own logger)
-    -> setupExperiment(0, duration) -> start values allowed when instantiated
-    -> enterInitializationMode -> start values allowed in initialization mode
+    extract -> FMU2Slave / FMU3Slave (by the FMU's fmiVersion) -> instantiate (own logger)
+    -> setupExperiment(0, duration) (FMI 2.0) -> start values allowed when instantiated
+    -> enterInitializationMode (FMI 3.0: startTime 0, stopTime duration)
+    -> start values allowed in initialization mode
     -> outputs -> inputs passes (all connections), one per component
     -> exitInitializationMode -> read every output (the initial outputs, row 0)
 
@@ -23,6 +24,11 @@ Loop, for tick k = 0 .. n-1 (t_k = k * tick from integers), over the components 
 
 Set and get go through ctypes arrays that are views of two shared numpy buffers (Real;
 Integer and Boolean), one call per component and type, value references resolved once.
+FMI 2.0 and 3.0 components mix in one system: an FMI 3.0 component's Float64, Int32 and
+Boolean variables are the system's Real, Integer and Boolean (master.system
+FMI3_TYPE_NAMES); its calls take nValues (= nvr, scalars) and its Booleans are C bools,
+copied to and from the shared int buffer; fmi3DoStep's terminateSimulation = true ends
+the run (status "failed", the reason says so).
 
 Status handling: OK continues; Warning is logged and continues (FMI 2.0: "the
 computation can continue") unless ``stop_on_warning``; Discard, Error and Fatal stop
@@ -231,18 +237,26 @@ def _load(system: System, instances, sink, layout: _Layout, options: RunOptions)
     """Extract, instantiate (logging on, own logger) and resolve the calls of each FMU."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
 
     for c in system.components:
         inst = instances[c.role]
         itf = inst.itf
         with shielded():  # the folder is made, then named: keep the two together
             inst.unzipdir = extract(str(itf.path))
-        inst.fmu = FMU2Slave(guid=itf.guid, unzipDirectory=inst.unzipdir,
-                             modelIdentifier=itf.model_identifier, instanceName=c.role,
-                             fmiCallLogger=options.fmi_call_logger)
+        fmi3 = itf.fmi_version == "3.0"
+        inst.fmu = (FMU3Slave if fmi3 else FMU2Slave)(
+            guid=itf.guid, unzipDirectory=inst.unzipdir,
+            modelIdentifier=itf.model_identifier, instanceName=c.role,
+            fmiCallLogger=options.fmi_call_logger)
         _make_callbacks(inst, sink, instances)
         try:
-            inst.fmu.instantiate(visible=False, callbacks=inst._callbacks, loggingOn=True)
+            if fmi3:
+                inst.fmu.instantiate(visible=False, loggingOn=True,
+                                     logMessage=inst._log_message)
+            else:
+                inst.fmu.instantiate(visible=False, callbacks=inst._callbacks,
+                                     loggingOn=True)
         except Exception as exc:
             raise _StepFailure(c.role, f"instantiate failed: {exc}", 3) from None
         inst.instantiated = True
@@ -262,14 +276,19 @@ def _initialize(system: System, instances, options: RunOptions) -> None:
     ordered = [instances[r] for r in system.order]
     for c in system.components:
         inst = instances[c.role]
+        fmi3 = inst.itf.fmi_version == "3.0"
         phase = "setupExperiment"
         try:
-            inst.fmu.setupExperiment(startTime=0.0, stopTime=options.duration)
+            if not fmi3:
+                inst.fmu.setupExperiment(startTime=0.0, stopTime=options.duration)
             phase = "start values"
             pending = apply_start_values(inst.fmu, inst.itf.md, dict(c.parameters),
                                          settable=settable_in_instantiated)
             phase = "enterInitializationMode"
-            inst.fmu.enterInitializationMode()
+            if fmi3:
+                inst.fmu.enterInitializationMode(startTime=0.0, stopTime=options.duration)
+            else:
+                inst.fmu.enterInitializationMode()
             phase = "start values (initialization mode)"
             rest = apply_start_values(inst.fmu, inst.itf.md, pending,
                                       settable=settable_in_initialization_mode)
@@ -414,12 +433,7 @@ def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
         fmi2CallbackLoggerTYPE,
     )
 
-    def _logger(env, instance_name, status, category, message):
-        # Route by the instanceName the FMU passes, not by which callback was called:
-        # pythonfmu FMUs share one binary (same soname) and may call another
-        # instance's logger.
-        name = instance_name.decode("utf-8", "replace") if instance_name else ""
-        target = registry.get(name, inst)
+    def _record(target, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
         st = int(status)
@@ -430,6 +444,20 @@ def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
         level = _LEVEL[st] if 0 <= st < len(_LEVEL) else logging.ERROR
         flog.log(level, "[%s] %s", _STATUS[st] if 0 <= st < 6 else st, m.message)
 
+    def _logger(env, instance_name, status, category, message):
+        # Route by the instanceName the FMU passes, not by which callback was called:
+        # pythonfmu FMUs share one binary (same soname) and may call another
+        # instance's logger.
+        name = instance_name.decode("utf-8", "replace") if instance_name else ""
+        _record(registry.get(name, inst), status, category, message)
+
+    def _log_message(env, status, category, message):
+        # FMI 3.0 logMessage: one callback per instance, the message is not a format
+        _record(inst, status, category, message)
+
+    inst._log_message = _log_message  # FMU3Slave.instantiate wraps and keeps it
+    if inst.itf.fmi_version == "3.0":
+        return
     cb = fmi2CallbackFunctions()
     cb.logger = fmi2CallbackLoggerTYPE(_logger)
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -461,9 +489,47 @@ def _raw(inst: _Instance, name: str):
     return fn
 
 
+def _fmi3_calls(inst: _Instance) -> dict[str, Any]:
+    """FMI 3.0's calls in the FMI 2.0 shapes the loop uses: get/set(comp, vr, n, val) with
+    nValues = n added, Booleans through a C bool array, doStep(comp, t, h, noSet) with its
+    four answers (terminateSimulation = true ends the run)."""
+    raw = {k: _raw(inst, f"fmi3{k}") for k in (
+        "GetFloat64", "GetInt32", "GetBoolean", "SetFloat64", "SetInt32", "SetBoolean",
+        "DoStep")}
+
+    def values(f):
+        return lambda comp, vr, n, val: f(comp, vr, n, val, n)
+
+    def get_bool(comp, vr, n, val, _f=raw["GetBoolean"]):
+        tmp = (ctypes.c_bool * n.value)()
+        st = _f(comp, vr, n, tmp, n)
+        for i in range(n.value):
+            val[i] = tmp[i]
+        return st
+
+    flags = [ctypes.c_bool() for _ in range(3)]
+    last = ctypes.c_double()
+    answers = (*(ctypes.byref(f) for f in flags), ctypes.byref(last))
+    yes = ctypes.c_bool(True)
+
+    def do_step(comp, t, h, _noset, _f=raw["DoStep"], _a=answers, _term=flags[1]):
+        st = _f(comp, t, h, yes, *_a)
+        if _term.value and st <= 1:
+            raise _StepFailure(inst.role, "fmi3DoStep returned terminateSimulation = true "
+                                          f"at t={t.value:g} s (the FMU ends the simulation)",
+                               st)
+        return st
+
+    return {"fmi2GetReal": values(raw["GetFloat64"]), "fmi2GetInteger": values(raw["GetInt32"]),
+            "fmi2GetBoolean": get_bool, "fmi2SetReal": values(raw["SetFloat64"]),
+            "fmi2SetInteger": values(raw["SetInt32"]), "fmi2SetBoolean": values(raw["SetBoolean"]),
+            "fmi2DoStep": do_step}
+
+
 def _resolve_calls(inst: _Instance, system: System, layout: _Layout) -> None:
     """Pre-resolve value references and build ctypes arrays for gets and sets."""
-    fns = {name: _raw(inst, name) for name in (
+    fmi3 = inst.itf.fmi_version == "3.0"
+    fns = _fmi3_calls(inst) if fmi3 else {name: _raw(inst, name) for name in (
         "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger",
         "fmi2SetBoolean", "fmi2DoStep")}
     inst.comp = ctypes.c_void_p(inst.fmu.component)
@@ -488,7 +554,7 @@ def _resolve_calls(inst: _Instance, system: System, layout: _Layout) -> None:
         if not cons:
             continue
         vr = (ctypes.c_uint * len(cons))(*[itf.variables[c.to_var].vr for c in cons])
-        val = (_CT[typ] * len(cons))()
+        val = ((ctypes.c_bool if fmi3 and typ == "Boolean" else _CT[typ]) * len(cons))()
         plan = [(d, buf_c, buf_idx[f"{c.from_role}.{c.from_var}"]) for d, c in enumerate(cons)]
         inst.sets.append((fns[f"fmi2Set{typ}"], vr, ctypes.c_size_t(len(cons)), val, plan))
 

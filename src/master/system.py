@@ -87,6 +87,13 @@ class Interface:
     step: float | None  # DefaultExperiment stepSize [s], None if absent
     md: Any = field(default=None, repr=False, compare=False)  # fmpy ModelDescription
     variable_step: bool = True  # canHandleVariableCommunicationStepSize
+    fmi_version: str = "2.0"  # "2.0" or "3.0": the engine picks the API by it
+
+
+#: FMI 3.0 types as the FMI 2.0 names the system speaks in (a 2.0 output connects to a
+#: 3.0 input of the same kind)
+FMI3_TYPE_NAMES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean",
+                   "String": "String"}
 
 
 @dataclass(frozen=True)
@@ -256,11 +263,12 @@ def read_interface(path: Path | str, validate: bool = True) -> Interface:
     if md.coSimulation is None:
         raise FmuLoadError(f"{path}: not a co-simulation FMU")
     check_fmu_archive(path, md, names)
+    fmi3 = str(md.fmiVersion).startswith("3")
     variables = {
         v.name: Variable(
             name=v.name,
             vr=int(v.valueReference),
-            type=v.type,
+            type=FMI3_TYPE_NAMES.get(v.type, v.type) if fmi3 else v.type,
             causality=v.causality,
             variability=v.variability,
             initial=v.initial,
@@ -270,6 +278,7 @@ def read_interface(path: Path | str, validate: bool = True) -> Interface:
             start=v.start,
         )
         for v in md.modelVariables
+        if not (fmi3 and v.causality == "independent")  # FMI 3.0's time
     }
     step = None
     if md.defaultExperiment is not None and md.defaultExperiment.stepSize is not None:
@@ -283,6 +292,7 @@ def read_interface(path: Path | str, validate: bool = True) -> Interface:
         step=step,
         md=md,
         variable_step=bool(md.coSimulation.canHandleVariableCommunicationStepSize),
+        fmi_version="3.0" if fmi3 else "2.0",
     )
 
 
@@ -394,7 +404,8 @@ def check_fmu_archive(path: Path | str, md=None, names: set[str] | None = None) 
     if md.coSimulation is None:
         raise FmuLoadError(f"{path}: not a co-simulation FMU")
     mid = md.coSimulation.modelIdentifier
-    binary = f"binaries/{fmpy.platform}/{mid}{fmpy.sharedLibraryExtension}"
+    folder = fmpy.platform_tuple if str(md.fmiVersion).startswith("3") else fmpy.platform
+    binary = f"binaries/{folder}/{mid}{fmpy.sharedLibraryExtension}"
     if binary not in names:
         others = sorted({n.split("/")[1] for n in names
                          if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[2]})
