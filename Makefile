@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast bench fmus lint clean
+.PHONY: demo test test-fast bench fmus lint clean cross check-platforms
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python >= 3.11 is needed; set PYTHON=...)"; exit 2; }
@@ -24,6 +24,30 @@ fmus: $(STAMP)
 	$(PY) build_fmus.py --out fmus
 	$(PY) build_fmus.py --native --out fmus/native
 	$(PY) build_fmus.py --native --fmi 3 --out fmus/native3
+
+# every platform from one command: the native FMUs, FMI 2.0 and 3.0, cross-compiled with
+# zig (pip install ziglang, installed here if missing) into fmus/cross/fmi2, fmus/cross/fmi3
+cross: $(STAMP)
+	@$(PY) -c "import ziglang" 2>/dev/null || { echo "make: installing ziglang (the zig C cross compiler, PyPI)"; $(PY) -m pip install --quiet ziglang; }
+	$(PY) build_fmus.py --native --platforms all --out fmus/cross/fmi2
+	$(PY) build_fmus.py --native --fmi 3 --platforms all --out fmus/cross/fmi3
+
+# the platform checks (tests/test_platforms.py): glibc <= 2.17, exports, the zig build in
+# our master, the aarch64 build under qemu-user and the Windows DLLs under wine flying the
+# rectangle (3 min measured); installs ziglang (PyPI) and, as root, the Debian packages
+# qemu-user, wine64, libc6-arm64-cross and llvm; otherwise says in one line what is missing
+CHECK_TOOLS := qemu-aarch64 wine llvm-nm llvm-readobj
+check-platforms: $(STAMP)
+	@$(PY) -c "import ziglang" 2>/dev/null || { echo "make: installing ziglang (the zig C cross compiler, PyPI)"; $(PY) -m pip install --quiet ziglang; }
+	@missing=""; for t in $(CHECK_TOOLS); do command -v $$t >/dev/null 2>&1 || missing="$$missing $$t"; done; \
+	[ -e /usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1 ] || missing="$$missing aarch64-glibc"; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "make: installing qemu-user wine64 libc6-arm64-cross llvm (Debian; missing:$$missing)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq qemu-user wine64 libc6-arm64-cross llvm >/dev/null || exit 2; \
+	  else echo "make check-platforms: missing$$missing; install the Debian packages qemu-user wine64 libc6-arm64-cross llvm (as root: apt-get install ...)"; exit 2; fi; \
+	fi
+	MAV_IGC_PLATFORMS=1 $(PY) -m pytest -q -s tests/test_platforms.py
 
 demo: $(STAMP) fmus
 	@echo "make: flying the 100 m x 200 m rectangle through the three FMUs -> results/rectangle/"

@@ -12,8 +12,8 @@ from __future__ import annotations
 import ctypes
 import importlib
 import re
-import zipfile
 import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
 import pytest

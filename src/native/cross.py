@@ -5,7 +5,7 @@ is a clang with the C library of every target it knows, so one machine builds:
 
 | target | zig -target | FMI 2.0 folder | FMI 3.0 folder | binary |
 |---|---|---|---|---|
-| x86_64-linux | x86_64-linux-gnu.2.17 (glibc >= 2.17: RHEL 7, Ubuntu 14.04) | linux64 | x86_64-linux | .so |
+| x86_64-linux | x86_64-linux-gnu.2.17 (glibc >= 2.17) | linux64 | x86_64-linux | .so |
 | aarch64-linux | aarch64-linux-gnu.2.17 | aarch64-linux (no FMI 2.0 name) | aarch64-linux | .so |
 | x86_64-windows | x86_64-windows-gnu (mingw-w64) | win64 | x86_64-windows | .dll |
 | x86_64-darwin | x86_64-macos | darwin64 | x86_64-darwin | .dylib |

@@ -25,9 +25,29 @@
  * valgrind's leak check means something).
  *
  * Build: cc -std=c99 -Wall -Wextra -O1 -I<fmpy>/c-code mission_host.c -o mission_host -ldl
+ * Other platforms (tests/test_platforms.py): zig cc -target x86_64-windows-gnu (LoadLibrary,
+ * binaries/win64/NAME.dll) or aarch64-linux-gnu.2.17 (binaries/aarch64-linux/NAME.so, the FMI 3.0
+ * name: FMI 2.0 has none for aarch64).
  */
 #define _POSIX_C_SOURCE 200809L
+#if defined(_WIN32)
+#include <windows.h>
+#define dlopen(path, flags) ((void *)LoadLibraryA(path))
+#define dlsym(lib, name) ((void *)GetProcAddress((HMODULE)(lib), (name)))
+#define dlclose(lib) FreeLibrary((HMODULE)(lib))
+#define dlerror() "LoadLibrary failed"
+#define strtok_r strtok_s
+#define HOST_BINARIES "win64"
+#define HOST_EXT ".dll"
+#else
 #include <dlfcn.h>
+#if defined(__aarch64__)
+#define HOST_BINARIES "aarch64-linux"
+#else
+#define HOST_BINARIES "linux64"
+#endif
+#define HOST_EXT ".so"
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -166,7 +186,7 @@ static void *slot(Fmu *f, char type, fmi2ValueReference vr) {
 static int load(Fmu *f, const char *dir, const char *model, const char *guid) {
     char path[4096], resources[4200];
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
+    snprintf(path, sizeof path, "%s/binaries/" HOST_BINARIES "/%s" HOST_EXT, dir, model);
     snprintf(resources, sizeof resources, "file://%s/resources", dir);
     f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!f->lib) {
