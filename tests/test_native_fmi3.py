@@ -83,6 +83,16 @@ def test_fmi3_description_says_what_the_fmi2_one_says(name):
     assert [f.get("name") for f in build.iter("SourceFile")] == [f"{name}_fmu.c"]
 
 
+@pytest.mark.parametrize("name", list(ROLES.values()))
+def test_fmpy_simulates_each_fmi3_fmu_alone(name):
+    """fmpy's own FMI 3.0 loop (FMU3Slave, simulate_fmu with its defaults: the output
+    interval is fixedInternalStepSize or the DefaultExperiment step), each FMU alone."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(native3_fmu(name)), stop_time=1.0)
+    assert len(result) == 51 and result["time"][-1] == 1.0
+
+
 def test_the_rates_reach_a_tool():
     """Controller 50 Hz (fixed), supervisor 50 Hz (its sample period), plant none."""
     steps = {n: _md(native3_fmu(n)).find("CoSimulation").get("fixedInternalStepSize")
