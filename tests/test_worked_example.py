@@ -31,8 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: the worked example: (file, anchor, replacement); the anchor must occur once
 EDITS = (
     ("src/plant/interface.py",
-     '        real("airspeed", "output", "m/s", "airspeed Va", PAPER_TRIM["airspeed"]),\n',
-     '        real("airspeed", "output", "m/s", "airspeed Va", PAPER_TRIM["airspeed"]),\n'
+     '             nominal=PAPER_TRIM["airspeed"]),\n',
+     '             nominal=PAPER_TRIM["airspeed"]),\n'
      '        real("speed", "output", "m/s", "speed relative to NED, |(u, v, w)|",\n'
      '             PAPER_TRIM["airspeed"]),\n'),
     ("src/plant/stepper.py",

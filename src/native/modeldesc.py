@@ -51,6 +51,8 @@ INTENDED_DIFFERENCES = {
              "moves the last digit of some doubles",
     "LogCategories": "two more categories: logFmiCalls, logEvents",
     "SourceFiles": "the C sources in sources/ (FMI 2.0 section 4.3.1)",
+    "needsExecutionTool": "false: the native binary needs nothing from the host; the "
+                          "pythonfmu build says true (CPython with numpy in the host)",
 }
 
 @dataclass(frozen=True)
@@ -168,11 +170,15 @@ def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, st
             t["start"] = _start_text(v)
         if v.type == "Real":
             t["unit"] = v.unit
-            for key, value in (("min", v.min), ("max", v.max)):
+            for key, value in (("min", v.min), ("max", v.max), ("nominal", v.nominal)):
                 if value is not None:
                     t[key] = repr(float(value))
             if v.display_unit:
                 t["displayUnit"] = v.display_unit
+        elif v.type == "Integer":
+            for key, value in (("min", v.min), ("max", v.max)):
+                if value is not None:
+                    t[key] = str(int(value))
         SubElement(sv, v.type, t)
     ms = SubElement(root, "ModelStructure")
     outputs = [f.vr + 1 for f in fvars if f.var.causality == "output"]
