@@ -34,7 +34,7 @@ cross: $(STAMP)
 
 # the platform checks (tests/test_platforms.py): glibc <= 2.17, exports, the zig build in
 # our master, the aarch64 build under qemu-user and the Windows DLLs under wine flying the
-# rectangle (3 min measured); installs ziglang (PyPI) and, as root, the Debian packages
+# rectangle (80 s measured, 320 s on busy cores); installs ziglang (PyPI) and, as root, the Debian packages
 # qemu-user, wine64, libc6-arm64-cross and llvm; otherwise says in one line what is missing
 CHECK_TOOLS := qemu-aarch64 wine llvm-nm llvm-readobj
 check-platforms: $(STAMP)
