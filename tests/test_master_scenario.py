@@ -128,8 +128,10 @@ def test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff(tmp_path, capsys,
     monkeypatch.chdir(tmp_path)
     code = main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1
-    assert "key 'plant.fmu'" in err[0] and "does not fit role 'plant'" in err[0]
-    assert "- elevator_cmd: missing (role 'plant' expects input Real [rad])" in err[0]
+    assert code == 2
+    assert "key 'plant.fmu'" in err[0] and "does not fit role 'plant' (2 difference(s))" in err[0]
+    assert [ln.strip() for ln in err[1:]] == [  # one difference per line (issue 19)
+        "- h: missing (role 'plant' must publish it: output Real [m])",
+        "- airspeed: missing (role 'plant' must publish it: output Real [m/s])"]
     assert not (tmp_path / "out").exists()
 

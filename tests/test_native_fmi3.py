@@ -18,20 +18,21 @@ from pathlib import Path
 
 import pytest
 
+from mavigc.registry import components
 from native_support import REPO, _root, cc, max_difference, native_fmu, run_mission
 
 pytestmark = pytest.mark.integration
 
 ROLES = {"plant": "MavPlant", "controller": "IgcController", "supervisor": "WaypointSupervisor"}
-DECLS = {"MavPlant": "plant.interface", "IgcController": "controller.interface",
-         "WaypointSupervisor": "supervisor.interface"}
+DECLS = {u.model_name: u.declaration_ref.partition(":")[0]
+         for u in components().values() if u.native is not None}
 _BUILT3: dict[str, Path] = {}
 
 
 def native3_fmu(name: str) -> Path:
     """The FMI 3.0 native FMU `name`, built once per test process."""
-    from mavigc.fmi.native import SPECS
     from mavigc.fmi.native.build import build_native_fmu
+    from mavigc.mission.buildcli import NATIVE as SPECS
 
     cc()
     if name not in _BUILT3:

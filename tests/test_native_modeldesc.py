@@ -16,18 +16,15 @@ import zipfile
 
 import pytest
 
+from mavigc.mission.buildcli import SPECS
+from mavigc.registry import components
 from native_support import native_fmu
 
 pytestmark = pytest.mark.integration
 
-DECLS = {"MavPlant": "plant.interface", "IgcController": "controller.interface",
-         "WaypointSupervisor": "supervisor.interface", "MavEnvironment": "environment.interface",
-         "MavSensors": "sensors.interface"}
-SLAVES = {"MavPlant": "mavigc.components.plant.fmu:MavPlantSlave",
-          "IgcController": "mavigc.components.igc.fmu:IgcControllerSlave",
-          "WaypointSupervisor": "mavigc.components.supervisor.fmu:WaypointSupervisorSlave",
-          "MavEnvironment": "mavigc.components.environment.fmu:MavEnvironmentSlave",
-          "MavSensors": "mavigc.components.sensors.fmu:MavSensorsSlave"}
+DECLS = {u.model_name: u.declaration_ref.partition(":")[0]
+         for u in components().values() if u.role != "controller" or u.name == "igc"}
+SLAVES = {name: SPECS[name].slave for name in DECLS}
 
 
 def _xml_of_fmu(path) -> ET.Element:
@@ -131,7 +128,7 @@ def test_the_built_native_plant_carries_the_generated_description(built_fmus):
     assert not [s for s in diff["start"] if "pythonfmu" in s], diff["start"]
     sup = _differences(_xml_of_fmu(built_fmus("WaypointSupervisor")),
                        _generated("WaypointSupervisor"),
-                       importlib.import_module("supervisor.interface").DECLARATION)
+                       importlib.import_module(DECLS["WaypointSupervisor"]).DECLARATION)
     moved = sorted(s.split(" =")[0] for s in sup["start"] if "pythonfmu" in s)
     assert moved == ["R_min", "phi_r"], sup["start"]
 

@@ -58,9 +58,9 @@ _CROSS: dict[int, dict[str, Path]] = {}
 
 def cross_fmus(fmi: int) -> dict[str, Path]:
     """The three native FMUs of FMI `fmi`, every platform, built once per process."""
-    from mavigc.fmi.native import SPECS
     from mavigc.fmi.native.build import build_native_fmu
     from mavigc.fmi.native.cross import TARGETS
+    from mavigc.mission.buildcli import NATIVE as SPECS
 
     _zig()
     if fmi not in _CROSS:

@@ -440,7 +440,7 @@ def _make_callbacks(inst: _Instance, sink: list[FmuMessage],
         m = FmuMessage(target.role, st, cat, text.strip())
         target.messages.append(m)
         sink.append(m)
-        flog = logging.getLogger(f"master.fmu.{target.role}")
+        flog = logging.getLogger(f"mavigc.cosim.fmu.{target.role}")
         level = _LEVEL[st] if 0 <= st < len(_LEVEL) else logging.ERROR
         flog.log(level, "[%s] %s", _STATUS[st] if 0 <= st < 6 else st, m.message)
 

@@ -81,7 +81,7 @@ class _held_logs:  # noqa: N801 - used as a context manager
     initialization gives one error line, not the FMU's log on top of it."""
 
     def __enter__(self) -> _Held:
-        self.logger = logging.getLogger("master")
+        self.logger = logging.getLogger("mavigc.cosim")
         self.handler = _Held()
         self.propagate = self.logger.propagate
         self.logger.addHandler(self.handler)

@@ -8,9 +8,9 @@ units and sources).
 
 from __future__ import annotations
 
-from mavigc.fmi.noise import MAX_SEED
 from mavigc.components.environment.params import DEFAULTS
 from mavigc.fmi.component import Declaration, integer, real, string
+from mavigc.fmi.noise import MAX_SEED
 
 __all__ = ["DECLARATION"]
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from math import pi
 
-from mavigc.fmi.noise import MAX_SEED
 from mavigc.components.sensors.params import CHANNELS, DEFAULTS
 from mavigc.fmi.component import Declaration, integer, real
+from mavigc.fmi.noise import MAX_SEED
 
 __all__ = ["DECLARATION", "REPLACES", "TRUTH", "UNITS"]
 

@@ -419,12 +419,14 @@ def _resolve(path: Path, value: str) -> Path | None:
     return None
 
 
-def load_campaign(path: Path | str, check_runs: bool = True,
-                  runner: str | None = None) -> Campaign:
+def load_campaign(path: Path | str, check_runs: bool = True, runner: str | None = None,
+                  controller: Mapping[str, Any] | None = None) -> Campaign:
     """Read and validate a campaign file, its base scenarios and (check_runs) every run's
     scenario as it will fly. runner: overrides the file's `runner` (--runner).
+    controller: the `[controller]` section every base scenario flies instead of its own
+    (`mav-igc compare`: the same runs with another controller).
     Raises `CampaignError` (one line: file, key, what)."""
-    from mavigc.mission.campaign.plantscale import check_factors, scale_names
+    from mavigc.mission.campaign.plantscale import check_factors
 
     path = Path(path)
 
@@ -436,6 +438,40 @@ def load_campaign(path: Path | str, check_runs: bool = True,
         raw = parse_toml(decode(blob, path, "campaign file"), path, "campaign file")
     except FileReadError as exc:
         raise CampaignError(str(exc)) from None
+    name, description, runs, seed, runner, timeout = _header(raw, err, runner)
+    dispersions = _dispersions(raw, err, path, runner)
+    wind = _wind(raw, err)
+    if wind is not None:
+        dispersions += wind[1]
+        wind = wind[0]
+    cols = [d.column for d in dispersions]
+    if len(set(cols)) != len(cols):
+        dup = next(c for c in cols if cols.count(c) > 1)
+        raise err(dup, "dispersed twice")
+    if wind is not None:
+        for k in (wind.north_key, wind.east_key):
+            if k in cols:
+                raise err(f'dispersions."{k}"', "also set by [wind]")
+    out_dir, plots, track = _output(raw, err)
+    digest = hashlib.sha256(blob)
+    if controller is not None:
+        digest.update(canonical({"controller": controller}).encode())
+    bases = _bases(raw, err, path, digest, controller)
+    camp = Campaign(path=path, name=name, description=description, scenarios=tuple(bases),
+                    runs=runs, seed=seed, runner=runner, timeout=float(timeout),
+                    dispersions=tuple(dispersions), wind=wind,
+                    out_dir=Path(out_dir) if out_dir else None, plots=plots,
+                    track_period=float(track), digest=digest.hexdigest())
+    if runs % camp.cells:
+        raise err("runs", f"expected a multiple of the {camp.cells} grid cells "
+                  f"({len(bases)} scenario(s) x the grid dispersions' values), got {runs}")
+    if check_runs:
+        _check_runs(camp, err, check_factors)
+    return camp
+
+
+def _header(raw: dict, err, runner: str | None):
+    """name, description, runs, seed, runner, timeout (the top-level keys)."""
     unknown = sorted(set(raw) - _TOP_KEYS)
     if unknown:
         raise err(unknown[0], f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
@@ -451,14 +487,19 @@ def load_campaign(path: Path | str, check_runs: bool = True,
     seed = raw.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise err("seed", f"expected an integer >= 0, got {_show(seed)}")
-    given_runner = runner
-    runner = raw.get("runner", "direct") if given_runner is None else given_runner
+    runner = raw.get("runner", "direct") if runner is None else runner
     if runner not in RUNNERS:
         raise err("runner", f"expected one of {', '.join(RUNNERS)}, got {_show(runner)}")
     timeout = raw.get("timeout", 600.0)
     if not _num(timeout) or not 0 < timeout <= MAX_TIMEOUT:
         raise err("timeout", f"expected a number of seconds in (0, {MAX_TIMEOUT:g}], got "
                   f"{_show(timeout)}")
+    return name, description, runs, seed, runner, timeout
+
+
+def _dispersions(raw: dict, err, path: Path, runner: str) -> list[Dispersion]:
+    """[dispersions] (scenario key paths) and [plant_scaling]."""
+    from mavigc.mission.campaign.plantscale import scale_names
 
     dispersions: list[Dispersion] = []
     disp = raw.get("dispersions", {})
@@ -495,48 +536,49 @@ def load_campaign(path: Path | str, check_runs: bool = True,
             raise err(fkey, "control effectiveness needs runner = \"direct\" (it scales the "
                       "commands inside the in-process plant; an FMU's cannot be)")
         dispersions.append(Dispersion(fkey, "scale", key, d, fkey))
-    wind = None
-    if "wind" in raw:
-        w = raw["wind"]
-        if not isinstance(w, dict):
-            raise err("wind", f"expected a table, got {_show(w)}")
-        unknown = sorted(set(w) - _WIND_KEYS)
-        if unknown:
-            raise err(f"wind.{unknown[0]}", f"unknown key (allowed: "
-                      f"{', '.join(sorted(_WIND_KEYS))})")
-        if w.get("initial") not in ("air", "ground"):
-            raise err("wind.initial", "expected \"air\" (the scenario's init_u, init_v, "
-                      "init_w are relative to the air) or \"ground\" (relative to NED, as "
-                      f"the scenario says), got {_show(w.get('initial'))}")
-        for part in ("speed", "from"):
-            if part not in w:
-                raise err(f"wind.{part}", "missing (speed [m/s], from [rad] clockwise from "
-                          "north, the direction the wind blows from)")
-            d = _distribution(err, w[part], f"wind.{part}")
-            vals = d.args.get("values", [d.args.get("value", 0.0)])
-            if not all(_num(v) for v in vals):
-                raise err(f"wind.{part}", "expected numbers")
-            dispersions.append(Dispersion(f"wind.{part}", "wind", part, d, f"wind.{part}"))
-        keys = {}
-        for k, default in (("north_key", "plant.parameters.wind_north"),
-                           ("east_key", "plant.parameters.wind_east")):
-            keys[k] = w.get(k, default)
-            if not isinstance(keys[k], str):
-                raise err(f"wind.{k}", f"expected a key path, got {_show(keys[k])}")
-            try:
-                _parse_key(keys[k])
-            except ValueError as exc:
-                raise err(f"wind.{k}", str(exc)) from None
-        wind = WindSpec(w["initial"], keys["north_key"], keys["east_key"])
-    cols = [d.column for d in dispersions]
-    if len(set(cols)) != len(cols):
-        dup = next(c for c in cols if cols.count(c) > 1)
-        raise err(dup, "dispersed twice")
-    if wind is not None:
-        for k in (wind.north_key, wind.east_key):
-            if k in cols:
-                raise err(f'dispersions."{k}"', "also set by [wind]")
+    return dispersions
 
+
+def _wind(raw: dict, err) -> tuple[WindSpec, list[Dispersion]] | None:
+    """[wind]: the spec and its two dispersions (speed, from), or None."""
+    if "wind" not in raw:
+        return None
+    w = raw["wind"]
+    if not isinstance(w, dict):
+        raise err("wind", f"expected a table, got {_show(w)}")
+    unknown = sorted(set(w) - _WIND_KEYS)
+    if unknown:
+        raise err(f"wind.{unknown[0]}", f"unknown key (allowed: "
+                  f"{', '.join(sorted(_WIND_KEYS))})")
+    if w.get("initial") not in ("air", "ground"):
+        raise err("wind.initial", "expected \"air\" (the scenario's init_u, init_v, "
+                  "init_w are relative to the air) or \"ground\" (relative to NED, as "
+                  f"the scenario says), got {_show(w.get('initial'))}")
+    dispersions = []
+    for part in ("speed", "from"):
+        if part not in w:
+            raise err(f"wind.{part}", "missing (speed [m/s], from [rad] clockwise from "
+                      "north, the direction the wind blows from)")
+        d = _distribution(err, w[part], f"wind.{part}")
+        vals = d.args.get("values", [d.args.get("value", 0.0)])
+        if not all(_num(v) for v in vals):
+            raise err(f"wind.{part}", "expected numbers")
+        dispersions.append(Dispersion(f"wind.{part}", "wind", part, d, f"wind.{part}"))
+    keys = {}
+    for k, default in (("north_key", "plant.parameters.wind_north"),
+                       ("east_key", "plant.parameters.wind_east")):
+        keys[k] = w.get(k, default)
+        if not isinstance(keys[k], str):
+            raise err(f"wind.{k}", f"expected a key path, got {_show(keys[k])}")
+        try:
+            _parse_key(keys[k])
+        except ValueError as exc:
+            raise err(f"wind.{k}", str(exc)) from None
+    return WindSpec(w["initial"], keys["north_key"], keys["east_key"]), dispersions
+
+
+def _output(raw: dict, err) -> tuple[str | None, bool, float]:
+    """[output]: dir, plots, track_period."""
     ou = raw.get("output", {})
     if not isinstance(ou, dict):
         raise err("output", f"expected a table, got {_show(ou)}")
@@ -554,40 +596,37 @@ def load_campaign(path: Path | str, check_runs: bool = True,
     if not _num(track) or track <= 0:
         raise err("output.track_period", f"expected a number of seconds > 0, got "
                   f"{_show(track)}")
+    return out_dir, plots, track
 
-    # base scenarios: each loaded like `mav-igc run` would (after the campaign's own keys)
+
+def _bases(raw: dict, err, path: Path, digest, controller) -> list[BaseScenario]:
+    """The base scenarios, each loaded like `mav-igc run` would (its FMUs: per run)."""
     scen_list = raw.get("scenarios")
     if not isinstance(scen_list, list) or not scen_list or not all(
             isinstance(s, str) for s in scen_list):
         raise err("scenarios", f"expected a non-empty list of scenario files, got "
                   f"{_show(scen_list)}")
-    digest = hashlib.sha256(blob)
     bases = []
     for i, s in enumerate(scen_list):
         sp = _resolve(path, s)
         if sp is None:
             raise err(f"scenarios[{i}]", f"scenario file {s!r} not found (relative to the "
                       "campaign file, the repository root or the working directory)")
+        data = read_bytes(sp, "scenario file")
         try:
-            sc = load_scenario(sp, check_fmus=False)  # the FMUs: per run, below
+            doc = tomllib.loads(decode(data, sp))
+        except (tomllib.TOMLDecodeError, FileReadError):
+            doc = None
+        if controller is not None and isinstance(doc, dict):
+            doc["controller"] = copy.deepcopy(dict(controller))
+        try:
+            sc = load_scenario(sp, check_fmus=False, data=doc if controller else None)
         except InputError as exc:
             raise err(f"scenarios[{i}]", str(exc)) from None
-        data = read_bytes(sp, "scenario file")  # load_scenario read it: UTF-8 TOML
         digest.update(data)
-        bases.append(BaseScenario(sp, sc.name, tomllib.loads(decode(data, sp)),
-                                  hashlib.sha256(data).hexdigest(), len(sc.waypoints)))
-
-    camp = Campaign(path=path, name=name, description=description, scenarios=tuple(bases),
-                    runs=runs, seed=seed, runner=runner, timeout=float(timeout),
-                    dispersions=tuple(dispersions), wind=wind,
-                    out_dir=Path(out_dir) if out_dir else None, plots=plots,
-                    track_period=float(track), digest=digest.hexdigest())
-    if runs % camp.cells:
-        raise err("runs", f"expected a multiple of the {camp.cells} grid cells "
-                  f"({len(bases)} scenario(s) x the grid dispersions' values), got {runs}")
-    if check_runs:
-        _check_runs(camp, err, check_factors)
-    return camp
+        bases.append(BaseScenario(sp, sc.name, doc, hashlib.sha256(data).hexdigest(),
+                                  len(sc.waypoints)))
+    return bases
 
 
 def _files(err, path: Path, d: Distribution, fkey: str) -> Distribution:
