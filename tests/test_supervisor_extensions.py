@@ -186,3 +186,44 @@ def test_state_round_trips_with_the_new_fields():
 def test_data_file_is_the_flight_configuration():
     assert np.isclose(FLIGHT.rho_hysteresis, 5 * DEG)
     assert FLIGHT.chi_source == "course" and FLIGHT.rollhold_extend
+
+
+# ------------------------------------------------------------------ leg geometry (issue 19)
+def test_leg_geometry_on_lines_of_known_geometry():
+    """cross_track and track_angle_error (supervisor README "Leg geometry"): the signed
+    distance from the leg's line and the course relative to its bearing, by hand on a
+    north leg, an east leg and a 45 deg leg (a point right of the leg is > 0, a velocity
+    pointing right of it is > 0)."""
+    from supervisor.algorithm import leg_geometry
+
+    north_leg = Waypoint(100.0, 0.0)
+    assert leg_geometry(30.0, 4.0, 0.0, 0.0, 0.0, north_leg) == (4.0, 0.0)
+    cross, track = leg_geometry(30.0, -4.0, 0.3, 0.0, 0.0, north_leg)
+    assert cross == -4.0 and track == pytest.approx(0.3, abs=1e-15)
+    # east leg from (10, 0): a point north of it is left of it
+    cross, track = leg_geometry(15.0, 50.0, 0.0, 10.0, 0.0, Waypoint(10.0, 100.0))
+    assert cross == pytest.approx(-5.0, abs=1e-12) and track == pytest.approx(-math.pi / 2)
+    # 45 deg leg, the point (0, 10): 10 sin 45 deg to the right; flying due south
+    cross, track = leg_geometry(0.0, 10.0, math.pi, 0.0, 0.0, Waypoint(50.0, 50.0))
+    assert cross == pytest.approx(10.0 / math.sqrt(2.0), rel=1e-14)
+    assert track == pytest.approx(3.0 * math.pi / 4.0, rel=1e-14)
+    # a zero-length leg: the line of sight is the leg
+    cross, track = leg_geometry(0.0, 0.0, 0.1, 20.0, 20.0, Waypoint(20.0, 20.0))
+    assert cross == 0.0 and track == pytest.approx(0.1 - math.pi / 4.0, rel=1e-14)
+
+
+def test_the_leg_starts_at_the_start_then_at_the_waypoint_just_left():
+    """First leg: from the position at the start (the GPS fix given to initial_state);
+    then from each waypoint left, also after a skip (infeasible)."""
+    p = flight(waypoints="100,0;100,100;0,100")
+    u = SupervisorInputs(-5.0, 3.0, 0.0)
+    s = initial_state(p, u)
+    assert (s.leg_north, s.leg_east) == (-5.0, 3.0)
+    y = output(0.0, s, SupervisorInputs(40.0, 3.0, 0.0), p)
+    # leg (105, -3) from (-5, 3); the point is (45, 0) from the start: (0 + 3 * 45) / |leg|
+    assert y.cross_track == pytest.approx(135.0 / math.hypot(105.0, 3.0), rel=1e-12)
+    s = update(1.0, s, SupervisorInputs(95.0, 0.0, 0.0), p)  # reached: leg (100,0)->(100,100)
+    assert s.waypoint_index == 1 and (s.leg_north, s.leg_east) == (100.0, 0.0)
+    y = output(1.0, s, SupervisorInputs(97.0, 40.0, math.pi / 2), p)
+    assert y.cross_track == pytest.approx(3.0) and y.track_angle_error == pytest.approx(0.0)
+    assert SupervisorState.from_dict(s.to_dict()) == s

@@ -22,6 +22,7 @@ CONTRACT = {  # name: (causality, unit or None for non-Real)
     "mission_complete": ("output", None), "n_reached": ("output", None),
     "n_infeasible": ("output", None), "n_missed": ("output", None),
     "last_event": ("output", None), "course": ("output", "rad"), "h_ref": ("output", "m"),
+    "cross_track": ("output", "m"), "track_angle_error": ("output", "rad"),
     "gps_v_north": ("input", "m/s"), "gps_v_east": ("input", "m/s"),
     "waypoints": ("parameter", None), "r_t": ("parameter", "m"), "R_min": ("parameter", "m"),
     "phi_r": ("parameter", "rad"), "rho_switch": ("parameter", "rad"),

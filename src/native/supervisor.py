@@ -23,7 +23,7 @@ MODEL_C = "supervisor_model.c"
 INPUTS = ("gps_north", "gps_east", "psi", "gps_v_north", "gps_v_east")
 OUTPUTS = ("miss_distance", "rho", "range", "mode", "phi_ref", "waypoint_index",
            "mission_complete", "n_reached", "n_infeasible", "n_missed", "last_event",
-           "course", "h_ref")
+           "course", "h_ref", "cross_track", "track_angle_error")
 PARAMETERS = ("waypoints", "r_t", "R_min", "phi_r", "rho_switch", "sample_period",
               "on_missed", "reach_check", "missed_samples", "missed_margin", "chi_source",
               "rho_hysteresis", "feasibility", "missed_arming", "h_ref_default",
@@ -31,7 +31,7 @@ PARAMETERS = ("waypoints", "r_t", "R_min", "phi_r", "rho_switch", "sample_period
 STATE = ("waypoint_index", "mode", "mission_complete", "n_reached", "n_infeasible",
          "n_missed", "last_event", "last_event_time", "range_prev", "range_min",
          "n_increase", "armed", "range_max", "crab", "fix_north", "fix_east", "fix_v_north",
-         "fix_v_east", "statuses", "extending")
+         "fix_v_east", "statuses", "extending", "leg_north", "leg_east")
 #: the string parameters' choices as the C has them: (C name, params constant, choices,
 #: the choice the C tests for by name)
 CHOICES = (("ON_MISSED", "ON_MISSED_CHOICES", ("continue", "advance"), "ADVANCE"),

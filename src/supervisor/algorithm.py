@@ -50,7 +50,13 @@ Documented extensions (each with the paper's behaviour as an option, README):
   parameter);
 - rollhold_extend: in roll-hold, wings level (phi_ref = 0) while the waypoint lies inside
   the roll-hold turn circle (r_a < 2 R_rollhold sin|rho|, with hysteresis): a loop
-  instead of an orbit.
+  instead of an orbit;
+- leg geometry for path following (outputs cross_track, track_angle_error; Algorithm I
+  does not use them): the current leg runs from its start (the previous waypoint; for the
+  first one the position at the start of the mission) to the current waypoint, bearing
+  chi_leg = atan2(east, north) of that vector; cross_track e = (leg x position) / |leg|,
+  > 0 right of the leg; track_angle_error = chi - chi_leg wrapped to (-pi, pi]. A leg of
+  zero length (the mission starting on the first waypoint) takes the line of sight.
 
 Signatures follow python-control: `update(t, x, u, params) -> x_next`,
 `output(t, x, u, params) -> y`.
@@ -74,6 +80,7 @@ __all__ = [
     "SupervisorOutputs",
     "SupervisorState",
     "guidance_geometry",
+    "leg_geometry",
     "initial_state",
     "is_feasible",
     "output",
@@ -147,6 +154,9 @@ class SupervisorState:
     statuses:         per waypoint: 0 pending, 1 reached (also after a miss), 2 infeasible,
                       3 missed (final with on_missed="advance", else pending a late reach).
     extending:        roll-hold flies wings level (the waypoint inside the turn circle).
+    leg_north, leg_east: start of the current leg [m, NED]: the previous waypoint, for the
+                      first one the position at the start (`initial_state` with inputs;
+                      home without).
     """
 
     waypoint_index: int = 0
@@ -169,6 +179,8 @@ class SupervisorState:
     fix_v_east: float = math.nan
     statuses: tuple = ()
     extending: bool = False
+    leg_north: float = 0.0
+    leg_east: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "statuses", tuple(int(v) for v in self.statuses))
@@ -220,6 +232,27 @@ def guidance_geometry(north: float, east: float, chi: float, waypoint: Waypoint)
     rho = wrap_pi(0.5 * math.pi - (chi + sigma))
     r_a = math.hypot(dn, de)
     return Geometry(sigma, rho, r_a, r_a * math.sin(rho))  # (positional: 2x cheaper)
+
+
+def leg_geometry(north: float, east: float, chi: float, leg_north: float,
+                 leg_east: float, waypoint: Waypoint) -> tuple[float, float]:
+    """(cross_track [m], track_angle_error [rad]) of the MAV at (north, east) [m], course
+    chi [rad] on the leg from (leg_north, leg_east) to `waypoint`.
+
+    Leg vector (ln, le), bearing chi_leg = atan2(le, ln) (clockwise from north); cross_track
+    = (ln (east - leg_east) - le (north - leg_north)) / |leg|, > 0 right of the leg seen
+    along it; track_angle_error = chi - chi_leg wrapped to (-pi, pi], > 0 velocity right of
+    the leg. A zero-length leg takes the line of sight as the leg (cross_track 0)."""
+    ln = waypoint.north - leg_north
+    le = waypoint.east - leg_east
+    length = math.hypot(ln, le)
+    if length > 0.0:
+        cross = (ln * (east - leg_east) - le * (north - leg_north)) / length
+        bearing = math.atan2(le, ln)
+    else:
+        cross = 0.0
+        bearing = math.atan2(waypoint.east - east, waypoint.north - north)
+    return cross, wrap_pi(chi - bearing)
 
 
 def pn_acceleration(rho: float, range_: float, airspeed: float, nav_constant: float) -> float:
@@ -288,6 +321,7 @@ def initial_state(params: SupervisorParams, u: SupervisorInputs | None = None
     state = SupervisorState(statuses=(0,) * len(params.waypoints))
     if u is not None:
         s = dict(state.__dict__)
+        s["leg_north"], s["leg_east"] = float(u.gps_north), float(u.gps_east)
         _track_fix(s, u, params)
         state = SupervisorState(**s)
         geo = _geometry(state, u, params)
@@ -303,7 +337,9 @@ def _advance(s: dict[str, Any], params: SupervisorParams) -> None:
     if s["waypoint_index"] + 1 >= len(params.waypoints):
         s["mission_complete"] = True
         s["mode"] = int(Mode.ROLL_HOLD)  # wings level: phi_ref = 0 after completion
-    else:
+    else:  # the next leg starts at the waypoint just left
+        wp = params.waypoints[s["waypoint_index"]]
+        s["leg_north"], s["leg_east"] = wp.north, wp.east
         s["waypoint_index"] += 1
 
 
@@ -416,9 +452,12 @@ def output(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
     else:
         phi_ref = math.copysign(params.phi_r, geo.rho)
     h_ref = float(wp.altitude if math.isfinite(wp.altitude) else params.h_ref_default)
+    cross, track = leg_geometry(u.gps_north, u.gps_east, chi, state.leg_north,
+                                state.leg_east, wp)
     return SupervisorOutputs(  # (the state's fields hold ints and bools: no casts)
         miss_distance=geo.miss_distance, rho=geo.rho, range=geo.range, mode=state.mode,
         phi_ref=phi_ref, waypoint_index=state.waypoint_index,
         mission_complete=state.mission_complete, n_reached=state.n_reached,
         n_infeasible=state.n_infeasible, n_missed=state.n_missed,
-        last_event=state.last_event, course=chi, h_ref=h_ref)
+        last_event=state.last_event, course=chi, h_ref=h_ref, cross_track=cross,
+        track_angle_error=track)

@@ -51,6 +51,12 @@ DECLARATION = Declaration(
              "the chi used: course over ground (GPS course propagated with psi) or psi"),
         real("h_ref", "output", "m",
              "altitude reference: the current waypoint's altitude, else h_ref_default"),
+        real("cross_track", "output", "m",
+             "distance from the current leg's line (previous waypoint, or the start, to the "
+             "current one); > 0: right of the leg"),
+        real("track_angle_error", "output", "rad",
+             "course minus the current leg's bearing, (-pi, pi]; > 0: velocity right of the "
+             "leg"),
         string("waypoints", "parameter", "waypoints 'n1,e1;n2,e2;...' [m], NED",
                format_waypoints(DEFAULTS.waypoints)),
         real("r_t", "parameter", "m", "reach threshold on r_a", DEFAULTS.r_t),

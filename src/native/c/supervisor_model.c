@@ -8,7 +8,8 @@
  *                            initial_state, update (STEP I-IV, reach first, feasibility
  *                            always, rho hysteresis, the missed-waypoint tracker armed on
  *                            closing or in IGC mode, the roll-hold extension, statuses per
- *                            waypoint), output (course, h_ref)
+ *                            waypoint, the leg start), leg_geometry, output (course, h_ref,
+ *                            cross_track, track_angle_error)
  *   supervisor/params.py     parse_waypoints ("n,e" or "n,e,h"), SupervisorParams' checks
  *   fmikit/component.py      SampleClock.ticks
  * Python's float() and math.hypot are reproduced (py_float, py_hypot: CPython's algorithms),
@@ -36,6 +37,7 @@ typedef struct {
     int32_t last_event, n_increase, armed, extending;
     double last_event_time, range_prev, range_min, range_max, crab;
     double fix_north, fix_east, fix_v_north, fix_v_east;
+    double leg_north, leg_east; /* start of the current leg [m] */
     int32_t *statuses; /* n_wp: 0 pending, then the Event of the waypoint */
 } SupData;
 
@@ -455,6 +457,23 @@ static SupGeometry sup_geometry(double north, double east, double chi, SupWaypoi
     return g;
 }
 
+/* algorithm.leg_geometry: cross-track [m] and track-angle error [rad] on the leg from
+ * (leg_north, leg_east) to wp; a zero-length leg takes the line of sight */
+static void sup_leg(double north, double east, double chi, double leg_north, double leg_east,
+                    SupWaypoint wp, double *cross, double *track) {
+    const double ln = wp.north - leg_north, le = wp.east - leg_east;
+    const double length = py_hypot(ln, le);
+    double bearing;
+    if (length > 0.0) {
+        *cross = (ln * (east - leg_east) - le * (north - leg_north)) / length;
+        bearing = atan2(le, ln);
+    } else {
+        *cross = 0.0;
+        bearing = atan2(wp.east - east, wp.north - north);
+    }
+    *track = sup_wrap_pi(chi - bearing);
+}
+
 /* algorithm._uses_course: chi_source "course" and a finite GPS velocity */
 static int sup_uses_course(const MavInstance *m) {
     return SD(m)->chi_course && isfinite(V_gps_v_north) && isfinite(V_gps_v_east);
@@ -496,6 +515,8 @@ static void model_initial(MavInstance *m, double t0) {
     d->crab = 0.0;
     d->fix_north = d->fix_east = d->fix_v_north = d->fix_v_east = NAN;
     if (d->n_wp > 0) memset(d->statuses, 0, (size_t)d->n_wp * sizeof *d->statuses);
+    d->leg_north = V_gps_north; /* the first leg starts where the mission does */
+    d->leg_east = V_gps_east;
     sup_track_fix(m);
     g = sup_geometry(V_gps_north, V_gps_east, sup_course(m), d->wp[0]);
     d->mode = fabs(g.rho) > d->rho_switch ? SUP_MODE_ROLL_HOLD : SUP_MODE_IGC;
@@ -522,6 +543,8 @@ static void model_output(MavInstance *m, double t) {
     V_last_event = d->last_event;
     V_course = chi;
     V_h_ref = isfinite(wp.altitude) ? wp.altitude : d->h_ref_default;
+    sup_leg(V_gps_north, V_gps_east, chi, d->leg_north, d->leg_east, wp, &V_cross_track,
+            &V_track_angle_error);
 }
 
 static const char *const SUP_EVENT_NAMES[4] = {"none", "reached", "infeasible", "missed"};
@@ -550,7 +573,9 @@ static void sup_advance(SupData *d) {
     if (d->waypoint_index + 1 >= d->n_wp) {
         d->mission_complete = 1;
         d->mode = SUP_MODE_ROLL_HOLD; /* wings level: phi_ref = 0 after completion */
-    } else {
+    } else { /* the next leg starts at the waypoint just left */
+        d->leg_north = d->wp[d->waypoint_index].north;
+        d->leg_east = d->wp[d->waypoint_index].east;
         ++d->waypoint_index;
     }
 }
