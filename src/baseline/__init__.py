@@ -1,0 +1,1 @@
+"""The conventional separated guidance-and-control baseline controller (issue 19)."""
