@@ -66,19 +66,22 @@ def _source(name: str, system, old: dict):
     raise KeyError(f"no component publishes '{name}' for the baseline")
 
 
-def swap_controller(system, controller_stepper, parameters: dict):
-    """`system` with its controller replaced by `controller_stepper` (parameters: its
-    own), its inputs wired by name; resolved (every connection checked)."""
+def swap_controller(system, parameters: dict, stepper=None, fmu=None):
+    """`system` with its controller replaced by the baseline (in process: `stepper`, by
+    default the baseline's; or the FMU file `fmu`), parameters its own, its inputs wired by
+    name; resolved (every connection checked)."""
+    from baseline.interface import DECLARATION
     from master.system import Component, resolve
 
+    if stepper is None and fmu is None:
+        from baseline.stepper import STEPPER as stepper
+    decl = stepper.declaration if stepper is not None else DECLARATION
     old = {c.to_var: c for c in system.connections if c.to_role == "controller"}
     keep = [c for c in system.connections if c.to_role != "controller"]
-    decl = controller_stepper.declaration
-    new = [_source(n, system, old) for n in decl.inputs]
-    new = [replace(c, to_var=n) for c, n in zip(new, decl.inputs, strict=True)]
-    ctl = Component("controller", None, parameters, decl.step, stepper=controller_stepper)
-    comps = tuple(ctl if c.role == "controller" else replace(c, interface=None)
-                  for c in system.components)
+    new = [replace(_source(n, system, old), to_var=n) for n in decl.inputs]
+    ctl = Component("controller", None if fmu is None else Path(fmu), parameters, decl.step,
+                    stepper=stepper)
+    comps = tuple(ctl if c.role == "controller" else c for c in system.components)
     return resolve(replace(system, components=comps, connections=tuple(keep + new)))
 
 
@@ -109,8 +112,13 @@ def build(path, scheme: str | None = None, controller: str = "baseline",
 
     system, options = build_system(scenario, direct=True, steppers=steppers or None)
     stepper = delayed_stepper(STEPPER, delay) if delay else STEPPER
-    params = {"guidance": guidance, **({"param_file": param_file} if param_file else {})}
-    return swap_controller(system, stepper, params), options, scenario
+    return swap_controller(system, parameters(guidance, param_file), stepper), options, \
+        scenario
+
+
+def parameters(guidance: str = "pn", param_file: str = "") -> dict:
+    """The baseline's FMU parameters of a flight."""
+    return {"guidance": guidance, **({"param_file": param_file} if param_file else {})}
 
 
 def fly(path, scheme: str | None = None, controller: str = "baseline", guidance: str = "pn",
