@@ -239,3 +239,15 @@ def test_bad_parameters_name_themselves(tmp_path):
         configure({"guidance": "pn", "param_file": str(bad)})
     with pytest.raises(BaselineParamError, match="phi_max"):
         replace(P, phi_max=0.0)
+
+
+def test_the_readme_variable_table_is_the_declaration():
+    """src/baseline/README.md's table between its markers is DECLARATION.markdown_table()
+    (as tests/test_references.py holds the other components' READMEs)."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "src" / "baseline" / "README.md").read_text()
+    m = re.search(r"<!-- variables: generated from `baseline\.interface\.DECLARATION`[^\n]*-->"
+                  r"\n(?P<table>.*?)<!-- end variables -->", text, re.S)
+    assert m and m["table"] == DECLARATION.markdown_table() + "\n"

@@ -25,7 +25,12 @@ import numpy as np
 from baseline.linear import N_PLANT, closed_loop, linear_law, plant_loop
 from baseline.params import SAMPLE_PERIOD, BaselineParams, load_params
 
-__all__ = ["POINTS", "loop_report", "report", "main"]
+__all__ = ["POINTS", "STATE_NAMES", "loop_report", "pole_table", "report", "main"]
+
+#: the augmented state's slots: the IGC model's 15 (x1, x2: the guidance kinematics of
+#: baseline.linear) and the law's 4
+STATE_NAMES = ("u", "w", "q", "theta", "h", "v", "p", "r", "phi", "x1", "x2", "de", "de_dot",
+               "dr", "dr_dot", "int_phi", "int_speed", "int_energy", "lpf")
 
 #: (name, guidance kinematics, turn rate [rad/s], climb rate [m/s])
 POINTS = (("level, guidance open", "open", 0.0, 0.0), ("level, L1", "l1", 0.0, 0.0),
@@ -54,10 +59,31 @@ def loop_report(p: BaselineParams, guidance: str, turn_rate: float = 0.0,
     for d in (0, 1, 2):
         A, B, C = delay_augment(A_open, B_open, eye, d)
         radii.append(float(np.max(np.abs(np.linalg.eigvals(A + B @ lin.Ku @ C)))))
-    out = {"margins": {ch: {k: m[ch][k] for k in ("gain_db", "phase_deg", "alpha", "omega")}
+    out = {"poles": pole_table(Acl),
+           "margins": {ch: {k: m[ch][k] for k in ("gain_db", "phase_deg", "alpha", "omega")}
                        for ch in ("elevator", "rudder", "thrust", "all")},
            "delay_samples": m["delay_samples"], "spectral_radius_delay": radii,
            "modes": modes}
+    return out
+
+
+def pole_table(Acl: np.ndarray, dt: float = SAMPLE_PERIOD) -> list[dict]:
+    """Every closed-loop pole (continuous equivalent ln(z)/dt; one of each conjugate
+    pair), slowest first, with wn [rad/s], zeta and its three most participating states
+    (controller.modes.participation)."""
+    from controller.modes import continuous_poles, participation
+
+    ev, P = participation(Acl)
+    s = continuous_poles(ev, dt)
+    out = []
+    for i in np.argsort(np.abs(s), kind="stable"):
+        if s[i].imag < -1e-9:
+            continue
+        top = np.argsort(-P[:, i], kind="stable")[:3]
+        wn = float(abs(s[i]))
+        out.append({"pole": [float(s[i].real), float(s[i].imag)], "wn": wn,
+                    "zeta": float(-s[i].real / wn) if wn > 0 else 1.0,
+                    "states": [[STATE_NAMES[j], float(P[j, i])] for j in top]})
     return out
 
 
@@ -101,9 +127,16 @@ def main(argv: list[str] | None = None) -> int:
             for ch in ("elevator", "rudder", "thrust", "all"))
             + f"; delay {r['delay_samples']:.2f} samples; spectral radius 0/1/2 extra "
               "samples " + "/".join(f"{x:.5f}" for x in r["spectral_radius_delay"]))
-    print("\nClosed-loop modes (continuous equivalents)")
+    print("\nClosed-loop modes (continuous equivalents; labels by participation, "
+          "controller.modes)")
     for name, r in rep.items():
         print(f"{name:28s} {_modes_line(r['modes'])}")
+    print("\nClosed-loop poles, level flight with L1 (wn rad/s, zeta; the three states "
+          "participating most)")
+    for row in rep["level, L1"]["poles"]:
+        states = ", ".join(f"{n} {v:.2f}" for n, v in row["states"])
+        print(f"  {row['pole'][0]:+9.3f} {row['pole'][1]:+8.3f}j  wn {row['wn']:7.3f}  "
+              f"zeta {row['zeta']:6.3f}  {states}")
     return 0
 
 
