@@ -9,22 +9,24 @@ whole coupled linear loop with the loops before it closed and the ones after it 
 
 1. thrust-to-elevator mix k_mix = -M_T / M_de (the pitching moment of thrust, cancelled
    statically by the elevator: the linearisation's q rows);
-2. yaw damper k_yaw: root locus of the Dutch roll, the least gain reaching the damping
-   target (or the most damping on the search range);
-3. pitch damper k_q: the same on the short period (0 when no gain adds damping);
-4. pitch loop: for each elevator roll-off bandwidth of a log grid, k_theta puts the pitch
+2. pitch damper k_q: root locus of the short period, the least gain reaching the damping
+   target, else the gain of the most damping on the search range (0 when none adds any);
+3. pitch loop: for each elevator roll-off bandwidth of a log grid, k_theta puts the pitch
    loop's crossover at pitch_bandwidth; the roll-off with the largest disk margin of that
-   loop (balanced, alpha = 1 / max |S - 1/2|) is taken;
+   loop (balanced, alpha = 1 / max |S - 1/2|) among those adding no unstable pole wins;
+4. yaw damper k_yaw: root locus of the Dutch roll, as step 2;
 5. bank loop: PI through the rudder, crossover bank_bandwidth, zero a factor
    integral_ratio below it;
 6. speed loop: PI on the pitch command, crossover pitch_bandwidth / speed_separation;
 7. energy loop: PI through the throttle, crossover (speed crossover) / energy_separation;
 8. L1: natural frequency bank_bandwidth / guidance_separation, T = 2 pi / that (the L1
    law is a PD on the cross-track error with that frequency and zeta; README).
-Each closure is checked stable (every closed-loop pole inside the unit circle) and its
-crossover's phase margin recorded; a loop of the wrong sign or an unstable closure raises
-`DesignError`. Then it writes the law file (`data/baseline.toml`): the same spec and code
-give the same file, byte for byte (--check compares).
+The longitudinal inner loops come first: the open plant's divergence (0.43 1/s)
+participates in theta and u most, and the pitch loop removes it. Each closure records its
+spectral radius and unstable poles and its crossover's phase margin; a loop of the wrong
+sign, or a pole outside the unit circle once the energy loop (and the loop with L1 or PN)
+is closed, raises `DesignError`. Then it writes the law file (`data/baseline.toml`): the
+same spec and code give the same file, byte for byte (--check compares).
 """
 
 from __future__ import annotations
