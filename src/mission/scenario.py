@@ -69,7 +69,7 @@ __all__ = [
 #: the longest run a scenario may ask for [s] (a 53 g MAV flies about 15 min on a charge)
 MAX_DURATION = 3600.0
 #: the most base ticks of one run: the recorder keeps 8 bytes per output and tick (one
-#: million ticks of the three FMUs' 41 outputs: 330 MB); 3600 s at 0.02 s are 180 000
+#: million ticks of the three FMUs' 43 outputs: 344 MB); 3600 s at 0.02 s are 180 000
 MAX_TICKS = 1_000_000
 
 _TOP_KEYS = {"name", "description", "duration", "h_ref", "stop", "plant", "controller",
