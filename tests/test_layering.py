@@ -31,6 +31,10 @@ ALLOWED = {
     ("igc", "mavigc.components.plant.linearize"),
     ("igc", "mavigc.components.plant.state"),
     ("igc", "mavigc.components.plant.trim"),
+    # the baseline is designed and judged on the IGC's linear model and margins machinery
+    # (host only: a fair comparison needs one model and one measure)
+    *(("baseline", f"mavigc.components.igc.{m}")
+      for m in ("igc_model", "plantmodel", "synthesis", "margins", "modes")),
 }
 
 

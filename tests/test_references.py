@@ -21,16 +21,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mavigc.registry import components
 from regen import regenerating
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = Path(__file__).resolve().parent / "reference"
 
-READMES = {"src/mavigc/components/plant/README.md": "mavigc.components.plant.interface",
-           "src/mavigc/components/igc/README.md": "mavigc.components.igc.interface",
-           "src/mavigc/components/supervisor/README.md": "mavigc.components.supervisor.interface",
-           "src/mavigc/components/environment/README.md": "mavigc.components.environment.interface",
-           "src/mavigc/components/sensors/README.md": "mavigc.components.sensors.interface"}
+READMES = {f"src/{u.package.replace('.', '/')}/README.md": u.declaration_ref.partition(":")[0]
+           for u in components().values()}
 _BLOCK = re.compile(r"(<!-- variables: generated from `(?P<mod>[\w.]+)\.DECLARATION`[^\n]*-->\n)"
                     r"(?P<body>.*?)(<!-- end variables -->)", re.S)
 

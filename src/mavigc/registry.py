@@ -52,6 +52,7 @@ COMPONENTS: tuple[str, ...] = (
     "supervisor",
     "environment",
     "sensors",
+    "baseline",
 )
 
 
