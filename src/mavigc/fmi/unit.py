@@ -102,6 +102,10 @@ class ComponentUnit:
         publishes them (the plant's wind without an environment).
     section: its scenario-section keys.
     fmu_native: the pythonfmu build's compiled parts ((folder, "module:function")).
+    margins: "module:function" of its linear loop's margins, ``margins(parameters) ->
+        {"level": {"elevator": {"gain_db", "phase_deg"}, "rudder", "thrust", "all",
+        "delay_samples"}, "design": {...}}`` (a controller with a linear design: the
+        `mav-igc modes --closed-loop --margins` machinery); None: it has none.
     """
 
     name: str
@@ -115,6 +119,7 @@ class ComponentUnit:
     optional_inputs: tuple[str, ...] = ()
     section: Section = field(default_factory=Section)
     fmu_native: tuple[tuple[str, str], ...] = ()
+    margins: str | None = None
 
     def __post_init__(self) -> None:
         if not self.package.startswith("mavigc.components.") and not self.package.isidentifier():

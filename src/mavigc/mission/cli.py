@@ -38,6 +38,8 @@ _COMMANDS: dict[str, tuple[str, str]] = {
     "export-ssp": ("mavigc.mission.ssp", "Export a scenario as an SSP 1.0 package."),
     "campaign": ("mavigc.mission.campaign.cli", "Run a Monte Carlo campaign of dispersed scenarios "
                  "(local cores or a Dask cluster)."),
+    "compare": ("mavigc.mission.comparecli", "Fly two or more controllers on the same "
+                "missions and campaigns (paired) and write a report."),
     "build": ("mavigc.mission.buildcli", "Build the FMUs (same code as build_fmus.py)."),
 }
 

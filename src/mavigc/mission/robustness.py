@@ -111,6 +111,8 @@ class Case:
     path: str  # the scenario file (anchors relative names; named in messages)
     doc: dict | None = None  # the scenario document (None: read `path`)
     gains: tuple = ()  # (igc gain file, roll-hold gain file) to fly instead of the packaged
+    controller: dict | None = None  # the [controller] section to fly instead (a packaged
+    # component: `mission.controllers.Choice.section`); None: the scenario's own
 
 
 @dataclass
@@ -135,16 +137,17 @@ class Flight:
                 f"t = {self.t_end:.1f} s ({self.reason})")
 
 
-def _steppers(case: Case) -> dict[str, Stepper]:
+def _steppers(case: Case, controller: str) -> dict[str, Stepper]:
     from mavigc.mission.campaign.plantscale import scaled_stepper
     from mavigc.mission.roles import ROLES
+    from mavigc.registry import component
 
     pert, out = case.perturbation, {}
     gain = case.gains[0] if case.gains else ""
     if pert.factors:
         out["plant"] = scaled_stepper(ROLES["plant"].stepper(), dict(pert.factors), gain)
     if pert.delay:
-        out["controller"] = delayed_stepper(ROLES["controller"].stepper(), pert.delay)
+        out["controller"] = delayed_stepper(component(controller).stepper, pert.delay)
     return out
 
 
@@ -156,14 +159,18 @@ def fly(case: Case) -> Flight:
     from mavigc.mission.scenario import load_scenario
 
     doc = case.doc
-    if case.gains:
+    if case.gains or case.controller is not None:
         doc = copy.deepcopy(doc) if doc is not None else _read(case.path)
+    if case.controller is not None:
+        doc["controller"] = copy.deepcopy(case.controller)
+    if case.gains:
         ctl = doc.setdefault("controller", {})
         ctl["gain_file"] = str(case.gains[0])
         ctl.setdefault("parameters", {})["rollhold_gain_file"] = str(case.gains[1])
     try:
         scenario = load_scenario(case.path, check_fmus=False, data=doc)
-        run = run_direct(scenario, steppers=_steppers(case) or None, scheme=case.scheme,
+        steppers = _steppers(case, scenario.component("controller").component)
+        run = run_direct(scenario, steppers=steppers or None, scheme=case.scheme,
                          record=True)
     except (InputError, FloatingPointError) as exc:
         return Flight(case.mission, case.scheme, case.perturbation.name, "error", str(exc),

@@ -2,6 +2,7 @@
 
     mav-igc robustness [SCENARIO ...] [--schemes gauss-seidel,jacobi]
                        [--perturbations all|nominal|NAME,...] [--gains IGC ROLLHOLD]
+                       [--controller SPEC]
                        [--workers N]
                        [--json FILE] [--markdown FILE]
 
@@ -32,6 +33,9 @@ def add_arguments_robustness(p) -> None:
                    help="'all' (nominal + 18), 'nominal', or comma-separated names")
     p.add_argument("--gains", nargs=2, default=None, metavar=("IGC", "ROLLHOLD"),
                    help="fly these two gain files instead of the packaged ones")
+    p.add_argument("--controller", default=None, metavar="SPEC",
+                   help="fly this packaged controller instead of each scenario's, e.g. "
+                        "baseline or baseline:guidance=l1 (mission.controllers)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: the cores)")
     p.add_argument("--json", default=None, metavar="FILE", help="every flight as JSON")
     p.add_argument("--markdown", default=None, metavar="FILE", help="the tables as markdown")
@@ -132,8 +136,20 @@ def run_robustness(args) -> int:
 
         gains = tuple(str(Path(g).resolve()) for g in args.gains)
         load_law_params(*gains)  # a bad pair: one line, before anything flies
-    cases = [Case(p.stem, s, pert, str(p), gains=gains) for p in paths for s in schemes
-             for pert in perts]
+    section = None
+    if args.controller:
+        from mavigc.mission.controllers import parse_choice
+
+        choice = parse_choice(args.controller)
+        if not choice.direct:
+            raise InputError(f"--controller {args.controller!r}: the matrix flies in process; "
+                             "name a packaged controller component (an FMU: mav-igc compare)")
+        if gains and choice.component != "igc":
+            raise InputError("--gains are the IGC's gain files: not with --controller "
+                             f"{args.controller!r}")
+        section = choice.section
+    cases = [Case(p.stem, s, pert, str(p), gains=gains, controller=section) for p in paths
+             for s in schemes for pert in perts]
     print(f"mav-igc robustness: {len(paths)} missions x {len(schemes)} schemes x "
           f"{len(perts)} plants = {len(cases)} flights", file=sys.stderr)
     t0 = time.perf_counter()

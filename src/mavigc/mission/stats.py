@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Z95", "percentiles", "wilson"]
+__all__ = ["Z95", "bootstrap_ci", "percentiles", "sign_test", "wilson"]
 
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 _PCTS = (5, 50, 90, 95, 99)
@@ -35,3 +35,29 @@ def percentiles(values) -> dict[str, Any] | None:
         out[f"p{q}"] = float(np.percentile(v, q))
     out["max"] = float(v.max())
     return out
+
+
+def sign_test(diffs) -> dict[str, Any]:
+    """Exact two-sided sign test of paired differences (ties dropped): the chance, if
+    neither is better, of a split at least this uneven (binomial, p = 1/2)."""
+    d = [x for x in diffs if x is not None and math.isfinite(x)]
+    pos, neg = sum(x > 0 for x in d), sum(x < 0 for x in d)
+    n = pos + neg
+    if n == 0:
+        return {"n": len(d), "positive": 0, "negative": 0, "p": None}
+    k = min(pos, neg)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
+    return {"n": len(d), "positive": pos, "negative": neg, "p": min(1.0, 2.0 * tail)}
+
+
+def bootstrap_ci(values, statistic=np.median, n: int = 2000, seed: int = 0,
+                 level: float = 0.95) -> tuple[float | None, float | None]:
+    """Percentile bootstrap interval of `statistic` of `values` (Efron & Tibshirani 1993,
+    ch. 13): `n` resamples drawn with a fixed seed, so a report is reproducible."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if len(v) < 2:
+        return None, None
+    rng = np.random.default_rng(seed)
+    stats = statistic(v[rng.integers(0, len(v), size=(n, len(v)))], axis=1)
+    lo, hi = np.percentile(stats, [50 * (1 - level), 50 * (1 + level)])
+    return float(lo), float(hi)

@@ -4,4 +4,5 @@ from mavigc.fmi.unit import ComponentUnit
 
 COMPONENT = ComponentUnit(
     name="baseline", role="controller", package=__package__, slave="BaselineControllerSlave",
+    margins=f"{__package__}.report:component_margins",
 )

@@ -142,3 +142,18 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def component_margins(parameters: dict) -> dict:
+    """The law the FMU parameters fly (guidance, param_file), in level flight and at the
+    IGC's design point (0.8 rad/s turn, 1 m/s climb): the disk margins at the plant input
+    and the delay margin [samples] (the registry's `margins` hook: `mav-igc compare`)."""
+    p = load_params(parameters.get("param_file") or None)
+    guidance = parameters.get("guidance", "pn")
+    out = {}
+    for name, tr, cr in (("level", 0.0, 0.0), ("design", 0.8, 1.0)):
+        r = loop_report(p, guidance, tr, cr)
+        out[name] = {**{ch: {k: r["margins"][ch][k] for k in ("gain_db", "phase_deg")}
+                        for ch in ("elevator", "rudder", "thrust", "all")},
+                     "delay_samples": r["delay_samples"]}
+    return out

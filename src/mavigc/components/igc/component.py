@@ -13,4 +13,5 @@ COMPONENT = ComponentUnit(
                "files).",)),
     section=Section(keys=("gain_file",), parameters={"gain_file": "gain_file"},
                     translate=f"{__package__}.scenario:translate"),
+    margins=f"{__package__}.report:component_margins",
 )

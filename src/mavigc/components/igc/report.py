@@ -172,3 +172,11 @@ def robustness_rows(gain_file=None, params=None, airspeeds=(7.0, 8.0, 9.0),
 
     g = load_gain_file(gain_file)
     return robustness_table(g, params, airspeeds, turn_rates)
+
+
+def component_margins(parameters: dict) -> dict:
+    """`margins_report` of the gain file the FMU parameters fly (gain_file; '' = the
+    packaged one): the registry's `margins` hook (`mav-igc compare`)."""
+    from mavigc.components.igc.gains import default_gain_path
+
+    return margins_report(parameters.get("gain_file") or default_gain_path("igc"))

@@ -45,6 +45,7 @@ METRICS = ("cross_track_rms_m", "cross_track_max_m", "airspeed_min", "airspeed_m
            "altitude_min", "altitude_max", "elevator_min_deg", "elevator_max_deg",
            "rudder_min_deg", "rudder_max_deg", "thrust_max_n", "roll_hold_time_s",
            "effort_elevator_rms_deg", "effort_rudder_rms_deg", "effort_thrust_rms_n",
+           "effort_elevator_rad_s", "effort_rudder_rad_s", "effort_thrust_n_s",
            "saturation_elevator", "saturation_rudder", "saturation_thrust")
 _HEADER = struct.Struct(">Q")
 _READY = b"mav-igc-campaign-helper-ready"
@@ -91,11 +92,22 @@ def _cross_track(result, waypoints) -> np.ndarray | None:
 
 
 def _effort(result, name: str, trim: float, scale: float) -> float | None:
+    """RMS of the command's deviation from the design trim (x scale)."""
     col = f"controller.{name}_cmd"
     if not result.has(col) or not len(result.time):
         return None
     d = result.signal(col) - trim
     return _f(math.sqrt(float(np.mean(d * d))) * scale)
+
+
+def _effort_integral(result, name: str, trim: float) -> float | None:
+    """Integral of |command - design trim| over the flight [rad s or N s]: each command
+    held over its step (the plant's zero-order hold)."""
+    col = f"controller.{name}_cmd"
+    if not result.has(col) or len(result.time) < 2:
+        return None
+    d = np.abs(result.signal(col)[:-1] - trim)
+    return _f(float(np.sum(d * np.diff(result.time))))
 
 
 def _row(task: dict, scenario, result, summary: dict, trim) -> dict[str, Any]:
@@ -117,6 +129,9 @@ def _row(task: dict, scenario, result, summary: dict, trim) -> dict[str, Any]:
         "effort_elevator_rms_deg": _effort(result, "elevator", trim[0], deg),
         "effort_rudder_rms_deg": _effort(result, "rudder", trim[1], deg),
         "effort_thrust_rms_n": _effort(result, "thrust", trim[2], 1.0),
+        "effort_elevator_rad_s": _effort_integral(result, "elevator", trim[0]),
+        "effort_rudder_rad_s": _effort_integral(result, "rudder", trim[1]),
+        "effort_thrust_n_s": _effort_integral(result, "thrust", trim[2]),
         "saturation_elevator": sat.get("elevator"),
         "saturation_rudder": sat.get("rudder"),
         "saturation_thrust": sat.get("thrust"),
