@@ -1,25 +1,72 @@
-"""The baseline flying missions in the IGC's place (tools/baseline_flights.py's driver).
+"""The baseline flying missions in the IGC's place (`[controller] component = "baseline"`).
 
 References: issue 19 item 3's acceptance (every scenario file of scenarios/ and
 scenarios/suite/ completes under Gauss-Seidel and Jacobi, with PN and with L1); the
 supervisor's reach rule (a waypoint is reached when r_a < r_t = 10 m, so each reached
 waypoint's closest approach is below 10 m); the direct loop equals the FMU master on every
 signal (tests/test_direct.py's rule, 1e-12) for the baseline's pythonfmu FMU too. The
-cross-track bounds are the measured figures of README "Measured" plus about 10 %.
+cross-track bounds are the measured figures of the baseline README "Measured" plus about
+10 %.
 """
 
 from __future__ import annotations
 
-import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-import baseline_flights as bf  # noqa: E402
+from mavigc.mission.campaign.worker import _cross_track
+from mavigc.mission.run import run_direct
+from mavigc.mission.scenario import build_system, load_scenario
 
-RECTANGLE = bf.REPO / "scenarios" / "rectangle.toml"
+REPO = Path(__file__).resolve().parents[1]
+SCHEMES = ("gauss-seidel", "jacobi")
+
+
+def scenario_paths() -> list[Path]:
+    """Every scenario file of scenarios/ and scenarios/suite/ (mav-igc robustness's set)."""
+    return sorted((REPO / "scenarios").glob("*.toml")) + sorted(
+        (REPO / "scenarios" / "suite").glob("*.toml"))
+
+
+def _doc(path: Path, guidance: str, fmu: Path | None = None) -> dict:
+    doc = tomllib.loads(Path(path).read_text())
+    doc["controller"] = ({"fmu": str(fmu)} if fmu else {"component": "baseline"}) | {
+        "parameters": {"guidance": guidance}}
+    return doc
+
+
+def scenario(path: Path, guidance: str = "pn", fmu: Path | None = None, doc=None):
+    """The scenario `path` with the baseline (or its FMU `fmu`) in the controller role."""
+    d = _doc(path, guidance, fmu) if doc is None else doc
+    return load_scenario(path, check_fmus=fmu is not None, data=d)
+
+
+def fly(path: Path, scheme: str | None = None, guidance: str = "pn", doc=None):
+    """(RunResult, summary, Scenario) of the scenario flown in process by the baseline."""
+    run = run_direct(scenario(path, guidance, doc=doc), scheme=scheme)
+    return run.result, run.summary, run.scenario
+
+
+def metrics(result, summary: dict, sc) -> dict:
+    """Outcome counts, closest approaches, cross-track error, saturation, airspeed."""
+    wps = summary["waypoints"]
+    e = _cross_track(result, sc.waypoints)
+    return {"status": summary["status"], "reason": summary["reason"],
+            **{s: sum(w["status"] == s for w in wps) for s in ("reached", "infeasible",
+                                                                 "missed")},
+            "closest_approach_m": [w["closest_approach_m"] for w in wps],
+            "cross_track_rms_m": float(np.sqrt(np.mean(e ** 2))),
+            "cross_track_max_m": float(np.max(e)),
+            "saturation_s": {c: float(result.signal(f"plant.sat_time_{c}")[-1])
+                             for c in ("elevator", "rudder", "thrust")},
+            "airspeed_min": float(np.min(result.signal("plant.airspeed"))),
+            "airspeed_max": float(np.max(result.signal("plant.airspeed")))}
+
+
+RECTANGLE = REPO / "scenarios" / "rectangle.toml"
 #: measured (README "Measured") rectangle cross-track RMS / max [m] plus about 10 %
 RECT_BOUNDS = {"pn": (17.0, 39.0), "l1": (7.4, 21.5)}
 
@@ -30,8 +77,8 @@ def test_the_baseline_flies_the_rectangle_to_completion(guidance, scheme):
     """The paper's rectangle in the direct loop: complete, every waypoint reached (none
     skipped or missed), within r_t of each; the cross-track error against the leg lines and
     the airspeed inside their measured bands; no actuator saturated."""
-    result, summary, scenario = bf.fly(RECTANGLE, scheme, "baseline", guidance)
-    m = bf.metrics(result, summary, scenario)
+    result, summary, sc = fly(RECTANGLE, scheme, guidance)
+    m = metrics(result, summary, sc)
     assert m["status"] == "complete", m["reason"]
     assert (m["reached"], m["infeasible"], m["missed"]) == (7, 0, 0)
     assert max(m["closest_approach_m"]) < 10.0
@@ -46,8 +93,8 @@ def test_the_baseline_flies_the_rectangle_to_completion(guidance, scheme):
 def test_the_baseline_reads_the_signals_by_name_from_their_publishers():
     """With [sensors] the plant signals come measured (the IGC's sources), the leg geometry
     from the supervisor, the GPS velocity from the sensors; nothing feeds an input twice."""
-    system, _, _ = bf.build(bf.REPO / "scenarios" / "rectangle_turbulence_light.toml",
-                            controller="baseline", guidance="l1")
+    system, _ = build_system(scenario(REPO / "scenarios" / "rectangle_turbulence_light.toml",
+                                      "l1"), direct=True)
     src = {c.to_var: f"{c.from_role}.{c.from_var}" for c in system.connections
            if c.to_role == "controller"}
     assert src["q"] == "sensors.q_meas" and src["airspeed"] == "sensors.airspeed_meas"
@@ -55,7 +102,7 @@ def test_the_baseline_reads_the_signals_by_name_from_their_publishers():
     assert src["cross_track"] == "supervisor.cross_track"
     assert src["track_angle_error"] == "supervisor.track_angle_error"
     assert sorted(src) == sorted(system.component("controller").stepper.declaration.inputs)
-    plain, _, _ = bf.build(RECTANGLE, controller="baseline")
+    plain, _ = build_system(scenario(RECTANGLE), direct=True)
     assert {c.from_role for c in plain.connections if c.to_role == "controller"} == {
         "plant", "supervisor"}
 
@@ -63,25 +110,11 @@ def test_the_baseline_reads_the_signals_by_name_from_their_publishers():
 def test_a_sensor_seed_is_flown_whole_with_l1():
     """The light-turbulence rectangle with typical sensor errors (a different sample of
     both than the file's seeds) completes with L1 under Gauss-Seidel."""
-    import tomllib
-
-    from mavigc.mission.scenario import load_scenario
-
-    path = bf.REPO / "scenarios" / "rectangle_turbulence_light.toml"
-    doc = tomllib.loads(path.read_text())
+    path = REPO / "scenarios" / "rectangle_turbulence_light.toml"
+    doc = _doc(path, "l1")
     doc["environment"]["seed"] = 7
     doc["sensors"]["seed"] = 11
-    from dataclasses import replace
-
-    from mavigc.cosim.direct import run_direct
-    from mavigc.mission.results import summarize
-    from mavigc.mission.scenario import build_system
-
-    sc = load_scenario(path, check_fmus=False, data=doc)
-    system, options = build_system(sc, direct=True)
-    system = bf.swap_controller(system, bf.parameters("l1"))
-    result = run_direct(system, replace(options, record=True))
-    s = summarize(result, sc.name, sc.waypoints)
+    _, s, _ = fly(path, doc=doc)
     assert s["status"] == "complete", s["reason"]
 
 
@@ -89,41 +122,41 @@ def test_a_sensor_seed_is_flown_whole_with_l1():
 @pytest.mark.parametrize("guidance", ["pn", "l1"])
 def test_every_scenario_completes_under_both_schemes(guidance):
     """Issue 19's acceptance: every scenario file, Gauss-Seidel and Jacobi (32 flights per
-    guidance, about 15 s)."""
+    guidance)."""
     failed = []
-    for path in bf.scenario_paths():
-        for scheme in bf.SCHEMES:
-            _, s, _ = bf.fly(path, scheme, "baseline", guidance)
+    for path in scenario_paths():
+        for scheme in SCHEMES:
+            _, s, _ = fly(path, scheme, guidance)
             if s["status"] != "complete":
                 failed.append(f"{path.stem}/{scheme}: {s['reason']}")
-    assert len(bf.scenario_paths()) == 16 and not failed, failed
+    assert len(scenario_paths()) == 16 and not failed, failed
 
 
 @pytest.mark.integration
-def test_the_pythonfmu_baseline_flies_as_the_direct_loop(built_fmus):
-    """The baseline built as a pythonfmu FMU (its import closure: baseline and fmikit only;
+def test_the_pythonfmu_baseline_flies_as_the_direct_loop(built_fmus, tmp_path):
+    """The baseline's pythonfmu FMU (its registry build: the baseline and mavigc.fmi only,
     the host-side design, linear model and report excluded) in the FMU master, with the
     plant and supervisor FMUs: every signal of every step equal to the in-process loop."""
+    import shutil
+
     from mavigc.cosim.engine import run_system
     from mavigc.cosim.system import read_interface
-    from mavigc.fmi.build import FmuSpec
-    from native_support import mission_fmus, mission_system
 
-    spec = FmuSpec("BaselineController", "mavigc.components.baseline.fmu:BaselineControllerSlave",
-                   ("baseline", "fmikit"), data=("baseline/data/*",),
-                   exclude=("*/report.py", "*/design.py", "*/linear.py", "fmikit/build*.py"))
-    fmu = built_fmus(spec)
+    fmu = built_fmus("BaselineController")
     itf = read_interface(fmu)
     assert itf.model_name == "BaselineController" and itf.step == 0.02
-    fmus = mission_fmus(built_fmus)
+    (tmp_path / "fmus").mkdir()
+    for name in ("MavPlant", "WaypointSupervisor"):
+        shutil.copy(built_fmus(name), tmp_path / "fmus" / f"{name}.fmu")
     for guidance in ("pn", "l1"):
-        system, options = mission_system(RECTANGLE, fmus)
-        system = bf.swap_controller(system, bf.parameters(guidance), fmu=fmu)
+        doc = _doc(RECTANGLE, guidance, fmu)
+        doc["plant"]["fmu"] = str(tmp_path / "fmus" / "MavPlant.fmu")
+        doc["supervisor"]["fmu"] = str(tmp_path / "fmus" / "WaypointSupervisor.fmu")
+        system, options = build_system(scenario(RECTANGLE, guidance, fmu, doc))
         got = run_system(system, options)
-        ref, _, _ = bf.fly(RECTANGLE, None, "baseline", guidance)
+        ref, _, _ = fly(RECTANGLE, None, guidance)
         assert got.status == ref.status == "complete", got.reason
         assert got.columns == ref.columns
         np.testing.assert_array_equal(got.time, ref.time)
         for c in ref.columns:
-            np.testing.assert_allclose(got.signal(c), ref.signal(c), rtol=1e-12, atol=1e-12,
-                                       err_msg=c)
+            np.testing.assert_array_equal(got.signal(c), ref.signal(c), err_msg=c)
