@@ -1,6 +1,6 @@
 """Build the mav-igc FMUs: `python build_fmus.py --out fmus [--only NAME ...] [--native]`.
 
-A shim over `fmikit.buildall` (the same code as `mav-igc build`); `--native` builds the
+A shim over `mavigc.fmi.buildall` (the same code as `mav-igc build`); `--native` builds the
 native C FMUs (no Python at run time) into fmus/native. Exit codes: 0 all built, 1 some FMU
 failed (one line each on stderr, the others are still built), 2 bad input.
 """

@@ -39,7 +39,7 @@ def scenario_for_bench(fmu_dir: Path, work: Path) -> tuple[Path, str]:
     work.mkdir(parents=True, exist_ok=True)
     if reason is None:
         text += f'\n[controller]\nfmu = "{fmu_dir / "IgcController.fmu"}"\n'
-        label = "IgcController (controller.law, packaged gains)"
+        label = "IgcController (igc.law, packaged gains)"
     else:
         from pythonfmu.builder import FmuBuilder
 

@@ -1,7 +1,7 @@
 """One timed workload in its own process, pinned to one core (`python -m benchmarks.worker
 KIND SCENARIO REPEATS [TICKS]`); prints one JSON line with every repetition.
 
-KIND: fmu (master.engine through fmpy), direct (master.direct, no FMI), profile (direct
+KIND: fmu (cosim.engine through fmpy), direct (cosim.direct, no FMI), profile (direct
 with per-component timers), libcosim (libcosimpy on the same FMUs and step), probe (a
 fixed pure-Python loop: how fast the machine is right now, to see its drift), bridge (the
 FMI calls the master makes per tick, and the cost of the cheapest one: a getReal of one

@@ -17,7 +17,7 @@ os.environ.setdefault("MAV_IGC_CACHE", tempfile.mkdtemp(prefix="mav_igc_cache_")
 def built_fmus(tmp_path_factory):
     """Build FMUs once per session: `built_fmus(spec_or_name) -> Path` of the .fmu.
 
-    Accepts an `fmikit.build.FmuSpec` or a name from `fmikit.buildall.SPECS`
+    Accepts an `mavigc.fmi.build.FmuSpec` or a name from `mavigc.fmi.buildall.SPECS`
     ("MavPlant", "IgcController", "WaypointSupervisor"). Each spec is built once into
     its own folder of a session temp dir and reused by every later request.
     """

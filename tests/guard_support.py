@@ -1,4 +1,4 @@
-"""Shared by tests/test_fmi_guard.py (the pythonfmu FMUs, fmikit.base.MavFmuBase) and
+"""Shared by tests/test_fmi_guard.py (the pythonfmu FMUs, mavigc.fmi.base.MavFmuBase) and
 tests/test_native_guard.py (the native shell): the host side of a bad FMI call and the
 call sequences both guards refuse. Each test file asserts the status its FMUs answer.
 

@@ -109,7 +109,7 @@ def mission_system(scenario: Path, fmus: dict[str, Path], scheme: str | None = N
 
 def run_mission(scenario: Path, fmus: dict[str, Path], scheme: str | None = None,
                 **overrides):
-    """Our master (master.engine.run_system) on `scenario` with the FMU files `fmus`."""
+    """Our master (cosim.engine.run_system) on `scenario` with the FMU files `fmus`."""
     from mavigc.cosim.engine import run_system
 
     return run_system(*mission_system(scenario, fmus, scheme, **overrides))
@@ -166,7 +166,7 @@ def _escape(text: str) -> str:
 
 def write_system_file(system, n_ticks: int, columns: list[str], folder: Path) -> Path:
     """The system file mission_host.c reads: the FMUs (extracted into `folder`), their
-    start values in fmpy's phases (as master.engine applies them), connections, order,
+    start values in fmpy's phases (as cosim.engine applies them), connections, order,
     scheme, periods, the tick, `n_ticks`, and the recorded `columns` ("role.variable")."""
     import zipfile
 

@@ -3,7 +3,7 @@ files read inside the FMUs, and signals through the FMU master.
 
 As in test_bad_input.py every case asserts the exit code, the one stderr line and what it
 names, and that nothing is left on disk (a fresh TMPDIR: no extracted FMU stays behind).
-An FMU archive is checked before anything is loaded (`master.system.check_fmu_archive`);
+An FMU archive is checked before anything is loaded (`cosim.system.check_fmu_archive`);
 before that check, a pythonfmu FMU without its slave module segfaulted at instantiate.
 """
 

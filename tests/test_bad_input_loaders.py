@@ -1,7 +1,7 @@
 """The bad-input corpus for the controller's and the supervisor's loaders (issue 12): a gain
 file or a supervisor data file that is not UTF-8, is a folder or has a non-numeric field,
 and `design --seed` beyond what scipy takes. One line naming the file and the key (exit 2),
-nothing left on disk (tests/badinput.py). The loaders read through `fmikit.datafile`.
+nothing left on disk (tests/badinput.py). The loaders read through `mavigc.fmi.datafile`.
 """
 
 from __future__ import annotations

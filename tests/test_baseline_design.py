@@ -6,7 +6,7 @@ model the design and the margins use must be the law that flies); the plant's no
 moments (plant.dynamics.forces_moments) for the thrust-to-elevator mix; Beard and McLain
 ch. 6 (successive loop closure: each loop's crossover at its target, the outer loops
 slower); Seiler, Packard, Gahinet (IEEE CSM 2020) for the disk margins, computed by the
-IGC's controller.margins; the floors below are the figures of README "Measured" with a
+IGC's igc.margins; the floors below are the figures of README "Measured" with a
 margin of about 5 % (a redesign that loses more fails here).
 """
 
@@ -145,7 +145,7 @@ FLOORS = {"open": {"elevator": 5.45, "rudder": 8.15, "thrust": 16.6, "all": 4.8,
 @pytest.mark.parametrize("guidance", sorted(FLOORS))
 def test_margins_at_the_plant_input_stay_above_their_floors(guidance):
     """Disk margins loop-at-a-time and all at once, and the delay margin, of the loop as
-    deployed (controller.margins, the IGC's machinery), level flight; the loop stays stable
+    deployed (igc.margins, the IGC's machinery), level flight; the loop stays stable
     with 1 and 2 extra samples of delay."""
     from mavigc.components.baseline.report import loop_report
 

@@ -384,7 +384,7 @@ def test_default_experiment_is_the_component_rate(fmu):
     assert md.defaultExperiment is not None and md.defaultExperiment.stepSize is not None
     step = float(md.defaultExperiment.stepSize)
     assert step == STEP, f"{name}: stepSize {step} s, docs/develop.md says {STEP} s"
-    # a component-level default (fmikit.base.MavFmuBase.default_stop_time; tools default
+    # a component-level default (mavigc.fmi.base.MavFmuBase.default_stop_time; tools default
     # to 1 s without one); the paper's missions take 160 s and about 70 s
     assert float(md.defaultExperiment.startTime) == 0.0
     assert float(md.defaultExperiment.stopTime) == 100.0
@@ -425,7 +425,7 @@ def test_capability_flags_are_deliberate(fmu):
 
 
 def zip_locator(zf: zipfile.ZipFile):
-    """fmikit.build locator over an FMU's resources/ (what the host's sys.path sees)."""
+    """mavigc.fmi.build locator over an FMU's resources/ (what the host's sys.path sees)."""
     files = {n[len("resources/"):]: n for n in zf.namelist()
              if n.startswith("resources/") and n.endswith(".py")}
 
@@ -441,7 +441,7 @@ def zip_locator(zf: zipfile.ZipFile):
 def shipped_closure(path: Path):
     """(closure of the slave module over the shipped files, the shipped .py files).
 
-    The same `fmikit.build.import_closure` that chooses what to vendor, run on the built
+    The same `mavigc.fmi.build.import_closure` that chooses what to vendor, run on the built
     archive: follows imports (also inside functions) through every shipped module the
     slave module (resources/slavemodule.txt) reaches.
     """
@@ -695,7 +695,7 @@ def test_plant_nan_command_is_discarded_with_its_message(built_fmus):
         inst.set("elevator_cmd", float("nan"))
         with pytest.raises(FMICallException) as info:
             inst.slave.doStep(currentCommunicationPoint=STEP, communicationStepSize=STEP)
-        assert info.value.status == 2  # Discard (fmikit README: "stop the run")
+        assert info.value.status == 2  # Discard (mavigc.fmi README: "stop the run")
         text = "\n".join(m[2] for m in inst.messages)
         assert "elevator_cmd" in text and "not finite" in text, text
         assert any(m[1] == "logStatusError" for m in inst.messages)
@@ -732,7 +732,7 @@ def test_self_contained_in_fresh_venv(built_fmus, tmp_path):
     spec = {"runs": [{"fmu": str(p), "instance": n, "drive": DRIVES[n], "steps": 100}
                      for n, p in paths.items()],
             "interleave": True,
-            "absent": ["plant", "supervisor", "controller", "fmikit", "master", "pythonfmu",
+            "absent": ["plant", "supervisor", "controller", "mavigc.fmi", "master", "pythonfmu",
                        "scipy", "mav_igc"]}
     py = _fresh_venv(tmp_path)
     (tmp_path / "fresh").mkdir()

@@ -1,4 +1,4 @@
-"""The stateful law (`controller.law.initial/step`) with the packaged robust gains: PN's
+"""The stateful law (`igc.law.initial/step`) with the packaged robust gains: PN's
 range-dependent gain, bumpless transfer, altitude reference shaping, climb feed-forward."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Disk and delay margins (controller.margins) and the robust index (controller.robust):
+"""Disk and delay margins (igc.margins) and the robust index (igc.robust):
 checked against python-control, the integer-delay eigenvalues and finite differences."""
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ def test_packaged_gain_guidance_loop_stable_at_every_range():
 
 
 def test_kinematic_row_is_the_nonlinear_course_rate():
-    """The guidance row's course rate chi' (controller.igc_model.course_rows) against the
+    """The guidance row's course rate chi' (igc.igc_model.course_rows) against the
     nonlinear equations: finite differences of psi + crab along the state derivative of
     plant.dynamics, for each state and input perturbation."""
     from mavigc.components.igc.igc_model import XI, course_rows, horizontal_crab

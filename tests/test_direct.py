@@ -1,7 +1,7 @@
-"""The in-process executor (`master.direct`, via `mission.run.run_direct`) against the FMU
+"""The in-process executor (`cosim.direct`, via `mission.run.run_direct`) against the FMU
 master on the same scenario, row by row.
 
-Reference: the FMU master (`master.engine.run_system` through fmpy) running the built
+Reference: the FMU master (`cosim.engine.run_system` through fmpy) running the built
 MavPlant and WaypointSupervisor FMUs on the rectangle (scenarios/rectangle.toml, paper
 section V). The direct loop calls the same functions in the same Gauss-Seidel order on
 the same integer tick grid, and doubles cross the FMI boundary unchanged, so the rows
@@ -11,7 +11,7 @@ ratio (FMU master / direct) a comparison of like with like.
 
 Two controllers: the open-loop trim stand-in (tests/master_toys/standin_igc.py against
 `mission.run.TRIM_HOLD`), always; and the real IgcController FMU against
-`controller.law`, once that FMU can be built.
+`igc.law`, once that FMU can be built.
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@ flights they change (or must not change).
 
 References: scenarios/README.md (the [environment] and [sensors] keys, the default wiring);
 the missions without the optional roles as the reference for "calm air and zero-error
-sensors fly exactly as without them"; the in-process loop (master.direct) as the reference
-for the FMU engine (master.engine) on a turbulent mission.
+sensors fly exactly as without them"; the in-process loop (cosim.direct) as the reference
+for the FMU engine (cosim.engine) on a turbulent mission.
 """
 
 from __future__ import annotations

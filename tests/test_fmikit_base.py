@@ -1,4 +1,4 @@
-"""Fast tests of fmikit.base.MavFmuBase, run in-process (no FMU build).
+"""Fast tests of mavigc.fmi.base.MavFmuBase, run in-process (no FMU build).
 
 References: FMI 2.0.4 standard (ModelStructure, causality/variability/initial
 tables, schema order of fmiModelDescription), pythonfmu 0.7.0 Fmi2Slave behaviour.

@@ -110,8 +110,11 @@ def test_vendor_name_changes_with_content_and_differs_per_fmu(tmp_path):
 def test_registry_and_cli_arguments():
     import argparse
 
-    assert set(SPECS) == {"MavPlant", "IgcController", "WaypointSupervisor", "MavEnvironment",
-                          "MavSensors"}
+    from mavigc.registry import components
+
+    assert set(SPECS) == {u.model_name for u in components().values()} >= {
+        "MavPlant", "IgcController", "WaypointSupervisor", "MavEnvironment", "MavSensors",
+        "BaselineController"}
     c = "mavigc.components."
     assert SPECS["IgcController"].packages == (c + "igc", c + "plant", "mavigc.fmi")
     assert SPECS["MavSensors"].packages == (c + "sensors", c + "environment", c + "plant",

@@ -1,4 +1,4 @@
-"""Toy FMUs built with fmikit.build and run through fmpy's low-level FMI 2.0 API.
+"""Toy FMUs built with mavigc.fmi.build and run through fmpy's low-level FMI 2.0 API.
 
 References: analytic lag solution y(t) = u (1 - exp(-t/tau)) (toylag/model.py);
 FMI 2.0.4 fmi2GetFMUstate/SetFMUstate/Reset semantics; fmpy.validation.validate_fmu.

@@ -163,7 +163,7 @@ def outputs_of(path: Path) -> list[tuple[str, str]]:
 
 
 def our_master(components, connections, order, duration):
-    """Run our master (master.engine.run_system) on a hand-made System."""
+    """Run our master (cosim.engine.run_system) on a hand-made System."""
     from mavigc.cosim.engine import run_system
     from mavigc.cosim.result import RunOptions
     from mavigc.cosim.system import Component, Connection, System

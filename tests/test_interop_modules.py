@@ -2,7 +2,7 @@
 
 All pythonfmu FMUs in a process share one interpreter, so a module name seen first wins
 for everybody (two FMUs that each ship `plant/` would silently share the first one's).
-fmikit's builder vendors every FMU's packages under a name unique per FMU and per build
+mavigc.fmi's builder vendors every FMU's packages under a name unique per FMU and per build
 (src/mavigc/fmi/README.md). This test loads, in one fresh interpreter, the plant, the
 supervisor and two builds of the controller that differ only in their built-in gain
 (the second build's `igc_gain.json` has F scaled), in both load orders, steps them
@@ -31,7 +31,7 @@ pytestmark = pytest.mark.integration
 
 def _scaled_gain_tree(root: Path) -> tuple[Path, float]:
     """A copy of the controller's sources with F scaled in the built-in gain file its FMU
-    loads (`controller.law.load_law_params`)."""
+    loads (`igc.law.load_law_params`)."""
     from mavigc.components.igc.gains import default_gain_path, load_gain_file
 
     for pkg in ("mavigc/components/igc", "mavigc/components/plant", "mavigc/fmi"):

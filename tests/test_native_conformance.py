@@ -3,7 +3,7 @@ static checks (fmpy validate, units, causality/variability/initial, DefaultExper
 descriptions, capability flags) and behaviour (FMU state and its serialization restore
 the trajectory, variable steps, reset, two instances in one process), plus what only a
 native FMU can show: the native and the pythonfmu build of a component side by side in
-one process, each equal to its solo run; and fmikit.base's initialization-mode rule (the
+one process, each equal to its solo run; and mavigc.fmi.base's initialization-mode rule (the
 outputs read there follow the values set there), native == pythonfmu.
 """
 
@@ -85,7 +85,7 @@ _INIT_PARAMETER = {"MavPlant": ("init_h", 31.0), "IgcController": ("transfer_tim
 
 
 def test_outputs_in_initialization_mode_follow_the_inputs_set(fmu, built_fmus):
-    """fmikit.base's rule (`_get` / `_set`): a value set in initialization mode makes the
+    """mavigc.fmi.base's rule (`_get` / `_set`): a value set in initialization mode makes the
     next fmi2Get* there recompute the initial outputs from the values now set (what a
     master's repeated outputs -> inputs passes rely on); native == pythonfmu at each read."""
     name, path = fmu

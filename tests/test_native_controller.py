@@ -1,7 +1,7 @@
-"""The native IgcController against its reference, the Python law (controller.law) and
+"""The native IgcController against its reference, the Python law (igc.law) and
 the pythonfmu IgcController: bit for bit.
 
-The law (controller.law: stateful, `step` around `_raw`) is IEEE double arithmetic on
+The law (igc.law: stateful, `step` around `_raw`) is IEEE double arithmetic on
 Python floats with every sum in the order written (F (Y - Y_trim) summed column by column
 from zero), the C's order; the C is built without contraction (-ffp-contract=off). So the
 native controller, the Python stepper and the pythonfmu FMU agree bit for bit, and so do
@@ -90,7 +90,7 @@ LAW_CASES = {
 @pytest.mark.parametrize("case", sorted(LAW_CASES))
 def test_stateful_law_is_the_python_law_and_the_pythonfmus_bit_for_bit(
         ctl, built_fmus, case, monkeypatch):
-    """Every input and option of the stateful law (controller.law.step): bit for bit the
+    """Every input and option of the stateful law (igc.law.step): bit for bit the
     Python stepper and the pythonfmu controller."""
     from mavigc.components.igc.law import LawState as S
 
@@ -237,7 +237,7 @@ def test_a_mode_that_is_neither_igc_nor_roll_hold_fails_the_step(ctl):
 
 def test_fixed_step_rules(ctl):
     """canHandleVariableCommunicationStepSize = false: a whole number of 0.02 s periods,
-    constant over the run (fmikit.base's rule, fmi2Error here)."""
+    constant over the run (mavigc.fmi.base's rule, fmi2Error here)."""
     from fmikit_toys.host import hosted
     from test_native_guard import ERROR, OK, Case, ready, refusal
 

@@ -1,6 +1,6 @@
 """The native FMI 3.0 builds (issue 23): the same model as the FMI 2.0 builds behind the
 FMI 3.0 entry layer (src/mavigc/fmi/native/c/mavfmu_shell3.c), described from the same Declaration
-(native.modeldesc3).
+(fmi.native.modeldesc3).
 
 References: the FMI 2.0 native builds, themselves bit for bit the pythonfmu FMUs and the
 Python steppers (tests/test_native_*.py); the FMI 3.0 standard's state machine and status

@@ -1,6 +1,6 @@
 """The native generators without a C compiler (fast): the tracer, the translation helper,
 the contract checks that stop a native build when the Python changed shape, the variable
-table. References: Python's own evaluation of the traced functions; fmikit.base."""
+table. References: Python's own evaluation of the traced functions; mavigc.fmi.base."""
 
 from __future__ import annotations
 

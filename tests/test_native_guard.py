@@ -1,5 +1,5 @@
 """The native shell's FMI 2.0 state machine (src/mavigc/fmi/native/c/mavfmu_shell.c), through fmpy's
-low-level API: the rules of tests/test_fmi_guard.py (fmikit.base.MavFmuBase), answered with
+low-level API: the rules of tests/test_fmi_guard.py (mavigc.fmi.base.MavFmuBase), answered with
 the statuses FMI 2.0 defines, which pythonfmu cannot return: fmi2Error for a refused call
 and a failed computation, the instance then in state Error (FMI 2.0 section 2.1.3), out of
 which fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance lead.

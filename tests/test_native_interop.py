@@ -2,7 +2,7 @@
 (tests/c_host/mission_host.c) without LD_PRELOAD or PYTHONHOME, the same under valgrind,
 fmpy in a virtual environment that has fmpy and nothing else it can do without (no
 numpy), `fmpy validate` on the command line, the sources rebuilt by the documented
-command. References: our master's run of the same system (master.engine.run_system),
+command. References: our master's run of the same system (cosim.engine.run_system),
 bit for bit; valgrind's memcheck.
 """
 
@@ -398,7 +398,7 @@ apply("inst")
 for s in fmus.values():
     s.enterInitializationMode()
 apply("init")
-for _ in fmus:  # one outputs -> inputs pass per component (master.system.init_passes)
+for _ in fmus:  # one outputs -> inputs pass per component (cosim.system.init_passes)
     for r in order:
         get(r)
     for r in order:

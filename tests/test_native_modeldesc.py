@@ -1,8 +1,8 @@
-"""The native modelDescription generator (native.modeldesc) against the pythonfmu build of
-the same Declaration: equal except for native.modeldesc.INTENDED_DIFFERENCES.
+"""The native modelDescription generator (fmi.native.modeldesc) against the pythonfmu build of
+the same Declaration: equal except for fmi.native.modeldesc.INTENDED_DIFFERENCES.
 
-Reference: the modelDescription.xml of each pythonfmu FMU (fmikit.base.MavFmuBase.to_xml on
-pythonfmu 0.7.0) and fmikit.base.settable_states / _kind on its registered variables.
+Reference: the modelDescription.xml of each pythonfmu FMU (mavigc.fmi.base.MavFmuBase.to_xml on
+pythonfmu 0.7.0) and mavigc.fmi.base.settable_states / _kind on its registered variables.
 Every component is compared, also those without a native build yet: the generator needs
 only the declaration.
 """
@@ -135,7 +135,7 @@ def test_the_built_native_plant_carries_the_generated_description(built_fmus):
 
 @pytest.mark.parametrize("name", list(DECLS))
 def test_settable_states_and_kinds_are_fmikit_bases(name):
-    """The C table's rules (native.modeldesc.fmi_variables) against fmikit.base itself,
+    """The C table's rules (fmi.native.modeldesc.fmi_variables) against mavigc.fmi.base itself,
     on the pythonfmu slave's registered variables."""
     from mavigc.fmi.base import STATE_NAMES, _kind, settable_states
     from mavigc.fmi.native.modeldesc import fmi_variables

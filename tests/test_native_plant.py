@@ -1,7 +1,7 @@
 """The native MavPlant (plant/c, issue 14) against its reference, the pythonfmu MavPlant
 and the Python it is generated from: bit for bit.
 
-References: the pythonfmu build of the same declaration (fmikit); plant.params.load_params
+References: the pythonfmu build of the same declaration (mavigc.fmi); plant.params.load_params
 and dynamics.constants (the data file and the folded constants); tomllib (the TOML reader,
 differential); plant/stepper.py (GPS grid, saturation timers, finiteness).
 """

@@ -3,7 +3,7 @@ WaypointSupervisor and supervisor.params / supervisor.algorithm themselves, bit 
 
 References: supervisor/algorithm.py (update, output, the missed-waypoint tracker),
 supervisor/params.py (parse_waypoints, SupervisorParams checks and messages), Python's
-float() and math.hypot (the C reproduces CPython's algorithms), fmikit.component.SampleClock.
+float() and math.hypot (the C reproduces CPython's algorithms), mavigc.fmi.component.SampleClock.
 """
 
 from __future__ import annotations

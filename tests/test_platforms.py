@@ -1,5 +1,5 @@
 """Binaries for every platform from one command (issue 23): the native FMUs cross-compiled
-with zig (`build_fmus.py --native --platforms all`, native.cross), FMI 2.0 and 3.0.
+with zig (`build_fmus.py --native --platforms all`, fmi.native.cross), FMI 2.0 and 3.0.
 
 What runs here (Linux x86-64):
 - glibc symbol versions of every Linux binary (objdump -T): at most GLIBC_2.17;

@@ -3,7 +3,7 @@
 References: docs/develop.md (WaypointSupervisor contract, DefaultExperiment 0.02 s);
 shared/notes/fmi-and-cosimulation.md section 2.5 (fmpy validate must pass; exceptions
 reach the FMI logger). Each fmpy run is in a fresh subprocess, as a user's `fmpy
-simulate` is (fmikit's generated script fixes PythonFMU#228 for in-process reuse; the
+simulate` is (mavigc.fmi's generated script fixes PythonFMU#228 for in-process reuse; the
 conformance tests cover that).
 """
 

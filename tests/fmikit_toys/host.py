@@ -1,4 +1,4 @@
-"""A minimal fmpy host for the fmikit tests: one FMU2Slave with a capturing logger."""
+"""A minimal fmpy host for the mavigc.fmi tests: one FMU2Slave with a capturing logger."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The in-process executor: runs a `System` on its components' steppers, no FMI.
 
-Every component must carry a `fmikit.component.Stepper` (the same functions its FMU runs
-through `fmikit.slave.StepperSlave`). The executor does what the FMI engine does, in the
+Every component must carry a `mavigc.fmi.component.Stepper` (the same functions its FMU runs
+through `mavigc.fmi.slave.StepperSlave`). The executor does what the FMI engine does, in the
 same order, on the same integer tick grid, with the same connections, scheme, start values
 and stop conditions, and returns the same `RunResult` (same columns), so the two agree to
 the last bit when the FMUs are ours (tests/test_direct.py):
@@ -16,7 +16,7 @@ the last bit when the FMUs are ours (tests/test_direct.py):
   the latest outputs and steps; Jacobi: all get their inputs from the outputs at the start
   of the tick, then each steps.
 
-Interrupts: inside `master.interrupt.deferred()` a SIGINT or SIGTERM ends the run before
+Interrupts: inside `cosim.interrupt.deferred()` a SIGINT or SIGTERM ends the run before
 the next tick with status "interrupted" and the rows so far (as the FMI engine does).
 
 What it is for: many runs where the FMI boundary is not what is studied (Monte Carlo,
@@ -190,7 +190,7 @@ def _loop(system, parts, flat, rows, columns, options, n_ticks, profile):
     end = verdict(0)
     k = 0
     timing = profile is not None
-    pending = PENDING  # a deferred SIGINT / SIGTERM (master.interrupt): one check per tick
+    pending = PENDING  # a deferred SIGINT / SIGTERM (cosim.interrupt): one check per tick
     while end is None and k < n_ticks:
         if pending[0]:
             return "interrupted", "", None, k, None

@@ -9,7 +9,7 @@ Lifecycle (per component, in `System.components` order)::
     -> outputs -> inputs passes (all connections), one per component
     -> exitInitializationMode -> read every output (the initial outputs, row 0)
 
-One pass per component (`master.system.init_passes`): an FMU's initial outputs may follow
+One pass per component (`cosim.system.init_passes`): an FMU's initial outputs may follow
 the inputs set in initialization mode (ours recompute them: a sensors FMU's first fix is
 the plant's initial state), so the initial values travel a chain of every component. A
 system with an algebraic loop at t = 0 would need a fixed-point test; this engine does the
@@ -25,7 +25,7 @@ Loop, for tick k = 0 .. n-1 (t_k = k * tick from integers), over the components 
 Set and get go through ctypes arrays that are views of two shared numpy buffers (Real;
 Integer and Boolean), one call per component and type, value references resolved once.
 FMI 2.0 and 3.0 components mix in one system: an FMI 3.0 component's Float64, Int32 and
-Boolean variables are the system's Real, Integer and Boolean (master.system
+Boolean variables are the system's Real, Integer and Boolean (cosim.system
 FMI3_TYPE_NAMES); its calls take nValues (= nvr, scalars) and its Booleans are C bools,
 copied to and from the shared int buffer; fmi3DoStep's terminateSimulation = true ends
 the run (status "failed", the reason says so).
@@ -37,7 +37,7 @@ messages in the reason. The rows computed so far are returned. Cleanup (terminat
 freeInstance, remove the unzip folder) runs on every exit path; after Error only
 freeInstance is called, after Fatal nothing (FMI 2.0, 2.1.3).
 
-Interrupts: inside `master.interrupt.deferred()` a SIGINT or SIGTERM ends the run before
+Interrupts: inside `cosim.interrupt.deferred()` a SIGINT or SIGTERM ends the run before
 the next tick (one check of `PENDING` per tick) with status "interrupted"; outside it a
 KeyboardInterrupt (or `Interrupted`) that reaches the engine does the same. Either way
 the cleanup above runs and the rows so far are returned.
@@ -345,7 +345,7 @@ def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: R
     check = stops.check if stops else None
     rows_r, rows_i, ibuf = rec.rows_r, rec.rows_i, layout.ibuf
     record = rec.record
-    pending = PENDING  # a deferred SIGINT / SIGTERM (master.interrupt): one check per tick
+    pending = PENDING  # a deferred SIGINT / SIGTERM (cosim.interrupt): one check per tick
     k = 0
     try:
         while k < n_ticks:

@@ -4,7 +4,7 @@ pythonfmu runs an FMU's Python in the host's interpreter, so a KeyboardInterrupt
 by Python's default SIGINT handler usually lands inside an FMU call; pythonfmu turns it
 into fmi2Fatal, the run is lost as an "FMU error" and the FMU cannot even be freed.
 Inside `deferred()` the first SIGINT or SIGTERM only records the signal in `PENDING`;
-both executors (`master.engine`, `master.direct`) read ``PENDING[0]`` once per tick
+both executors (`cosim.engine`, `cosim.direct`) read ``PENDING[0]`` once per tick
 (the cost of one list index) and end the run between two steps with status
 "interrupted", their rows so far and the signal in `RunResult.interrupt_signal`; their
 cleanup (terminate, free, remove the extracted FMUs) runs as on any other end. A second

@@ -1,6 +1,6 @@
 """What both executors share: run options, stop conditions and the run result.
 
-`master.engine.run_system` (FMI) and `master.direct.run_direct` (steppers in process) take
+`cosim.engine.run_system` (FMI) and `cosim.direct.run_direct` (steppers in process) take
 the same `RunOptions` and return the same `RunResult`, with the same columns
 ("role.variable", each component's outputs in declaration / modelDescription order), so a
 summary, a plot or a comparison never needs to know which one ran.
@@ -90,7 +90,7 @@ class RunResult:
 
     status: "complete" (duration reached or a "complete" stop condition),
         "failed" (a failing stop condition, a non-finite value or an FMU error) or
-        "interrupted" (SIGINT or SIGTERM, `master.interrupt`; the signal number in
+        "interrupted" (SIGINT or SIGTERM, `cosim.interrupt`; the signal number in
         `interrupt_signal`). `reason` says why in one line.
     time: [s], one row per tick from t=0 to the last completed tick (only the last tick
         when the run did not record every row).

@@ -1,7 +1,7 @@
 """The co-simulation system as data: components, connections, stepping order and scheme, tick.
 
 A `System` is plain frozen data built from a scenario file (or by hand in a test); the
-executors only run it: `master.engine` through FMI (fmpy), `master.direct` in process on
+executors only run it: `cosim.engine` through FMI (fmpy), `cosim.direct` in process on
 the components' steppers. It knows nothing of missions or roles beyond their names.
 Time lives on an integer grid:
 
@@ -19,8 +19,8 @@ tick (what parallel masters such as libcosim do: one extra sample on every conne
 against Gauss-Seidel's forward edges).
 
 Each component carries its `Interface` once resolved (`resolve`: read from the FMU's
-modelDescription, or built from a `fmikit.component.Declaration`), and optionally a
-`fmikit.component.Stepper` for in-process execution. Connection checks
+modelDescription, or built from a `mavigc.fmi.component.Declaration`), and optionally a
+`mavigc.fmi.component.Stepper` for in-process execution. Connection checks
 (`check_connections`) refuse a connection when a name does not exist, the causality is not
 output -> input, the types differ or the units differ.
 """
@@ -106,7 +106,7 @@ class Component:
         connected), applied in the phase fmpy's rules allow.
     step: communication step [s]; must be an integer multiple of the system tick.
     interface: what the component offers (None until `resolve` reads it from `fmu`).
-    stepper: its in-process model (`fmikit.component.Stepper`) for `master.direct`; None
+    stepper: its in-process model (`mavigc.fmi.component.Stepper`) for `cosim.direct`; None
         for a component that only exists as an FMU.
     """
 
@@ -240,7 +240,7 @@ def read_interface(path: Path | str, validate: bool = True) -> Interface:
 
     validate=True runs fmpy's XSD and semantic checks; a failure is an `FmuLoadError`
     naming the file and the problems. Plain pythonfmu 0.7.0 FMUs fail it (no
-    InitialUnknowns); FMUs built on `fmikit.base` pass.
+    InitialUnknowns); FMUs built on `mavigc.fmi.base` pass.
     """
     from fmpy import read_model_description
     from fmpy.model_description import ValidationError
@@ -501,7 +501,7 @@ def check_connections(system: System, interfaces: Mapping[str, Interface]) -> No
 
 
 def _fmi_defaults(var) -> tuple[str, str | None]:
-    """FMI 2.0 default (variability, initial) of a declared variable (as fmikit.base
+    """FMI 2.0 default (variability, initial) of a declared variable (as mavigc.fmi.base
     registers it)."""
     if var.causality in ("parameter", "calculatedParameter"):
         return (var.variability or "fixed",
@@ -513,7 +513,7 @@ def _fmi_defaults(var) -> tuple[str, str | None]:
 
 
 def interface_of_declaration(declaration) -> Interface:
-    """The `Interface` an FMU built from `declaration` (a `fmikit.component.Declaration`)
+    """The `Interface` an FMU built from `declaration` (a `mavigc.fmi.component.Declaration`)
     has: value references in declaration order, FMI default variability and initial."""
     variables = {}
     for vr, v in enumerate(declaration.variables):

@@ -10,7 +10,7 @@ What it adds over `pythonfmu.Fmi2Slave` (see `src/mavigc/fmi/README.md` for the 
   `<DisplayUnit>`s), `unit=` on each Real, `ModelStructure/Outputs` with
   `dependencies=""` (no direct feedthrough), `ModelStructure/InitialUnknowns`, discrete
   Integer/Boolean outputs, descriptions, truthful `<CoSimulation>` capability flags, a
-  `DefaultExperiment` with start, stop and step, and the metadata `fmikit.build` hands
+  `DefaultExperiment` with start, stop and step, and the metadata `mavigc.fmi.build` hands
   in (author, version, license, copyright, generationTool, host requirements).
 * The FMI 2.0 co-simulation state machine and the causality/variability rules, for
   every subclass: a call the standard forbids is refused with a log message naming the
@@ -23,7 +23,7 @@ What it adds over `pythonfmu.Fmi2Slave` (see `src/mavigc/fmi/README.md` for the 
 * `_get_fmu_state/_set_fmu_state` save and restore *all* state: registered
   variables, whatever `snapshot()` returns (JSON-serialisable, deep-copied) and the
   state-machine state (mode, expected next communication point, fixed step).
-* `SampleClock` (defined in `fmikit.component`) is re-exported here for old FMU scripts.
+* `SampleClock` (defined in `mavigc.fmi.component`) is re-exported here for old FMU scripts.
 
 Guards and the statuses pythonfmu 0.7.0 lets Python return (measured, docs/interop.md):
 its C++ wrapper turns a falsy `do_step` result into fmi2Discard and *any* Python
@@ -37,8 +37,8 @@ again, never a crash. Messages are logged with status fmi2Error, category
 `logStatusError`, and reach the host only when it instantiated with loggingOn.
 
 This module is vendored into every FMU under a per-FMU package name (see
-`fmikit.build`), so it may only import the standard library, pythonfmu and
-`fmikit.*` (absolute, `from fmikit.x import y`).
+`mavigc.fmi.build`), so it may only import the standard library, pythonfmu and
+`mavigc.fmi.*` (absolute, `from mavigc.fmi.x import y`).
 """
 
 from __future__ import annotations
@@ -225,7 +225,7 @@ class MavFmuBase(Fmi2Slave):
             other Real input and tunable parameter must be finite at each fmi2DoStep,
             and every other Real parameter at fmi2ExitInitializationMode.
 
-    Set by `fmikit.build` in the generated FMU class (pythonfmu writes the first four
+    Set by `mavigc.fmi.build` in the generated FMU class (pythonfmu writes the first four
     into the modelDescription): author, version, license, copyright,
     generation_tool, host_requirements (a sentence appended to the description).
 
@@ -315,7 +315,7 @@ class MavFmuBase(Fmi2Slave):
             raise FmuDefinitionError(f"Real {name!r} of {type(self).__name__} has no unit")
         if unit not in UNITS:
             raise FmuDefinitionError(
-                f"Real {name!r}: unit {unit!r} is not in fmikit.base.UNITS {sorted(UNITS)}"
+                f"Real {name!r}: unit {unit!r} is not in mavigc.fmi.base.UNITS {sorted(UNITS)}"
             )
         attrs: dict[str, Any] = {}
         for key, value in (("min", min), ("max", max)):
@@ -336,7 +336,7 @@ class MavFmuBase(Fmi2Slave):
             if display_unit not in DISPLAY_UNITS.get(unit, {}):
                 raise FmuDefinitionError(
                     f"Real {name!r}: display unit {display_unit!r} is not defined for unit "
-                    f"{unit!r} (fmikit.base.DISPLAY_UNITS: {DISPLAY_UNITS.get(unit, {})})")
+                    f"{unit!r} (mavigc.fmi.base.DISPLAY_UNITS: {DISPLAY_UNITS.get(unit, {})})")
             attrs["displayUnit"] = display_unit
         var = self._add(Real, name, causality, description, variability, initial, start)
         value = getattr(self, name)

@@ -486,7 +486,7 @@ class _Unsupported:
 
     def _refuse(self, *args, **kwargs):
         # pythonfmu releases the instance, its class and its log queue on an exception
-        # but keeps using them: keep them alive (see fmikit.base)
+        # but keeps using them: keep them alive (see mavigc.fmi.base)
         self._pins.extend((self, type(self), self.log_queue) * 2)
         raise RuntimeError(self._why)
 
@@ -669,7 +669,7 @@ number of DefaultExperiment stepSize.</li>
 initialization only inputs (and tunable parameters). Never outputs, calculated
 parameters or constants.</li>
 """
-"""The fmi2DoStep and fmi2Set* rules, as both builds enforce them (fmikit.base, the native
+"""The fmi2DoStep and fmi2Set* rules, as both builds enforce them (mavigc.fmi.base, the native
 shell): two <li> of the "What a host may and may not do" list of documentation/index.html."""
 
 _HOST_RULES = """\
@@ -697,7 +697,7 @@ def documentation_model_html(md: Any) -> str:
     """The end of an FMU's documentation/index.html, from its modelDescription (`md`, fmpy's
     read_model_description): "Defaults and capabilities" (DefaultExperiment, the
     CoSimulation flags) and the table of the variables. Shared by the pythonfmu and the
-    native builds (native.build)."""
+    native builds (fmi.native.build)."""
     e = html.escape
     ex = md.defaultExperiment
     cs = md.coSimulation

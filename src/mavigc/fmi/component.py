@@ -5,8 +5,8 @@ Every mav-igc component (plant, controller, supervisor, and any added later) is 
 * a `Declaration`: model name, default role, default step, and its variables (`Var`: name,
   causality, type, unit, description, start, optional min/max/display unit). It is the one
   definition of the component's interface: the FMU class registers its variables from it
-  (`fmikit.slave.StepperSlave`), the mission layer builds the role it plays from it, the
-  in-process loop (`master.direct`) takes its names from it, and a test holds each README's
+  (`mavigc.fmi.slave.StepperSlave`), the mission layer builds the role it plays from it, the
+  in-process loop (`cosim.direct`) takes its names from it, and a test holds each README's
   variable table to it (`Declaration.markdown_table`);
 * a `Stepper`: plain functions in python-control's ``(t, x, u, params)`` order, with no FMI
   in them::
@@ -59,7 +59,7 @@ class Var:
     causality: "input" | "output" | "parameter" | "calculatedParameter" | "local" (e.g. a
         constant the component reports, such as a fixed sample period).
     type: "Real" | "Integer" | "Boolean" | "String".
-    unit: SI unit of a Real (a key of `fmikit.base.UNITS`); None for the other types.
+    unit: SI unit of a Real (a key of `mavigc.fmi.base.UNITS`); None for the other types.
     description: one line; the FMU's description attribute and the README table's text.
     start: start value (inputs and parameters need one; for outputs the value before
         initialisation).

@@ -52,4 +52,4 @@ class OutputPathError(InputError):
 
 class FileReadError(InputError):
     """A file we were given cannot be read: missing, a folder, not UTF-8, not valid TOML
-    or JSON, a name too long (`fmikit.datafile`)."""
+    or JSON, a name too long (`mavigc.fmi.datafile`)."""

@@ -7,7 +7,7 @@ file system allows (including the temporary siblings our atomic writers make nex
 permission). Writability is probed by creating and removing an empty folder in the
 nearest existing folder, so nothing is left on disk.
 
-Host-side helpers of the CLI commands (standard library only, as all of fmikit)."""
+Host-side helpers of the CLI commands (standard library only, as all of mavigc.fmi)."""
 
 from __future__ import annotations
 

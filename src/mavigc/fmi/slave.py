@@ -13,7 +13,7 @@ step and canHandleVariableCommunicationStepSize. The FMI callbacks map onto the 
     fmi2ExitInitializationMode   -> configure + initial + output (parameters are final)
     fmi2DoStep(t, dt)            -> step (the call, the step size and the finiteness of
                                     the Real inputs are checked by
-                                    `fmikit.base.MavFmuBase.do_step` before)
+                                    `mavigc.fmi.base.MavFmuBase.do_step` before)
     fmi2Get/SetFMUstate          -> the stepper's save / restore of the state
 
 Outputs are not copied into attributes after every step: the slave keeps the stepper's
@@ -22,7 +22,7 @@ outputs only is served by one itemgetter over the tuple (the copy of the plant's
 outputs into attributes cost about 12k instructions a step, measured with callgrind).
 
 An exception in a stepper function reaches the host through the FMI logger (see
-`fmikit.base`); an `InputError` (a bad parameter) at initialization names the parameter.
+`mavigc.fmi.base`); an `InputError` (a bad parameter) at initialization names the parameter.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ _ADD = {"Real": "add_real", "Integer": "add_integer", "Boolean": "add_boolean",
 
 
 class StepperSlave(MavFmuBase):
-    """FMI 2.0 co-simulation slave running a `fmikit.component.Stepper`."""
+    """FMI 2.0 co-simulation slave running a `mavigc.fmi.component.Stepper`."""
 
     stepper: ClassVar[Stepper]
 
@@ -133,7 +133,7 @@ def _output_property(i: int):
 
 
 def _output_setter(name: str):
-    """Only fmikit.base's FMU-state restore writes an output (the host cannot: refused)."""
+    """Only mavigc.fmi.base's FMU-state restore writes an output (the host cannot: refused)."""
     def set_(self, value):
         self._y = self._y._replace(**{name: value})
     return set_

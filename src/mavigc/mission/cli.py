@@ -1,13 +1,13 @@
 """The `mav-igc` command line.
 
 Every sub-command lives in the mission package (`mission.*cli`, `mission.campaign.cli`,
-`mission.ssp`; `build` in fmikit) and is imported lazily, so
+`mission.ssp`; `build` in mavigc.fmi) and is imported lazily, so
 `mav-igc run` does not import the synthesis stack (cvxpy) and `mav-igc trim`
 does not import fmpy.
 
 Exit codes: 0 success, 1 a mission or check that ran but failed, 2 bad input
 (one line on stderr naming the file, key or variable; no traceback; a usage error too),
-130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM (`master.interrupt`). A closed
+130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM (`cosim.interrupt`). A closed
 standard output (`| head`) ends the output, not the command: its exit code stays.
 """
 
@@ -128,7 +128,7 @@ class _PlainFormatter(logging.Formatter):
 
 def _logging(verbose: bool) -> None:
     """Log lines a person reads: warnings and errors, plain (`warning: ...`); with -v every
-    record down to DEBUG, with its level and logger (`DEBUG master.engine: ...`). What a
+    record down to DEBUG, with its level and logger (`DEBUG cosim.engine: ...`). What a
     command has to say (progress, results) it prints itself (`mission.progress`), so a log
     of a run holds its result without logger noise."""
     handler = logging.StreamHandler()
@@ -165,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"mav-igc {args._name}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         code = 2 if exc.errno in _PATH_ERRNOS else 1
-    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (master.interrupt.Interrupted)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (cosim.interrupt.Interrupted)
         signum = getattr(exc, "signum", 2)
         print(f"mav-igc {args._name}: interrupted by {signal_name(signum)}", file=sys.stderr)
         code = 128 + signum

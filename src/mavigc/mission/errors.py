@@ -2,7 +2,7 @@
 
 Bad input is an `InputError` subclass: the CLI prints one line and exits with code 2. A
 run that started and then failed is not an exception at all: the executors return a
-`master.result.RunResult` with ``status="failed"`` and the reason.
+`cosim.result.RunResult` with ``status="failed"`` and the reason.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """`mav-igc trim` and `mav-igc modes`: the plant report beside the paper's numbers
-(the reports themselves: `plant.linearize.open_loop_report`, `controller.report`)."""
+(the reports themselves: `plant.linearize.open_loop_report`, `igc.report`)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 Issue 10's acceptance: a controller is judged on whole missions, under Gauss-Seidel and
 Jacobi stepping, on dispersed plants, never on one trajectory. Each case is one
 `mission.run.run_direct` flight of a scenario (the same steppers, connections and stop
-conditions as the FMUs, `master.direct`), with
+conditions as the FMUs, `cosim.direct`), with
 
 - the plant's parameters scaled as a campaign scales them (`mission.campaign.plantscale`:
   mass, inertia, second moments, each control's effectiveness on its deviation from trim),
@@ -32,7 +32,7 @@ __all__ = ["Perturbation", "PERTURBATIONS", "SCHEMES", "Case", "Flight", "delaye
            "fly", "run_matrix", "SCREEN_MISSIONS", "SCREEN_PERTURBATIONS", "screen",
            "mission_doc"]
 
-#: the stepping schemes of the matrix (`master.system.SCHEMES` names)
+#: the stepping schemes of the matrix (`cosim.system.SCHEMES` names)
 SCHEMES = ("gauss-seidel", "jacobi")
 
 

@@ -6,7 +6,7 @@ FMU files and interfaces, connections, start values, the output folder: writable
 name the file system takes); a failure there is an `InputError` and no output folder is
 created.
 
-Ctrl-C and SIGTERM are deferred (`master.interrupt.deferred`) from the start of the run
+Ctrl-C and SIGTERM are deferred (`cosim.interrupt.deferred`) from the start of the run
 to the end of writing: the run stops at the next step boundary, its partial result is
 written with status "interrupted", the executor removes its temporary folders, and
 `MissionRun.interrupt_signal` says which signal came (the CLI exits 128 + it).
@@ -123,7 +123,7 @@ def run_scenario(path: Path | str, out: Path | str | None = None,
     """Validate and run a scenario; write its result folder; return the run.
 
     progress=None shows a bar only when stderr is a terminal. direct=True runs the
-    components' steppers in process (`master.direct`) instead of the FMUs. scheme
+    components' steppers in process (`cosim.direct`) instead of the FMUs. scheme
     overrides the scenario's `[system] scheme`. console: a `mission.progress.Console`
     for what a person sees (the run's line before it starts, "writing ..." on a terminal).
     """
@@ -225,7 +225,7 @@ class DirectRun:
 def run_direct(scenario: Path | str | Scenario, *, steppers: dict | None = None,
                duration: float | None = None, stop: bool = True, record: bool = True,
                profile: bool = False, scheme: str | None = None) -> DirectRun:
-    """Run a scenario in process (`master.direct`, no FMI, no result folder).
+    """Run a scenario in process (`cosim.direct`, no FMI, no result folder).
 
     steppers: role -> Stepper to run instead of ours (e.g. `TRIM_HOLD` for the controller).
     duration: override the scenario's duration [s]; stop=False runs it whole.

@@ -1,1 +1,1 @@
-"""Toy first-order lag FMU (test fixture for fmikit)."""
+"""Toy first-order lag FMU (test fixture for mavigc.fmi)."""

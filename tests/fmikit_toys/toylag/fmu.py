@@ -18,7 +18,7 @@ class ToyLagSlave(MavFmuBase):
     """First-order lag integrated on an internal fixed substep grid."""
 
     default_step_size = 0.1
-    description = "Toy first-order lag for fmikit tests"
+    description = "Toy first-order lag for mavigc.fmi tests"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -1,7 +1,7 @@
 """`BaselineControllerSlave`: the baseline law as an FMI 2.0 co-simulation FMU.
 
 The whole FMU: the interface is `baseline.interface.DECLARATION`, the behaviour
-`baseline.stepper.STEPPER` (timing there); `fmikit.slave.StepperSlave` copies the
+`baseline.stepper.STEPPER` (timing there); `mavigc.fmi.slave.StepperSlave` copies the
 variables in and out. Standard library only at run time.
 """
 

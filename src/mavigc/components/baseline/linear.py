@@ -1,11 +1,11 @@
 """The linear loop the baseline flies, for the design and the margins (host side only).
 
-Plant: the 15-state model of the IGC's design (`controller.plantmodel`: the plant's own
+Plant: the 15-state model of the IGC's design (`igc.plantmodel`: the plant's own
 trim and numerical linearisation, `plant.trim`, `plant.linearize`, plus the paper's
 servos), ZOH-discretised at the law's 0.02 s; its two guidance slots x1, x2 carry the
 baseline's guidance kinematics (still air, small angles, about a straight leg):
     "l1":   x1 = cross-track e [m], x2 = track-angle error [rad]: e' = Va0 x2,
-            x2' = chi' (`controller.igc_model.course_rows`: the plant's own course rate);
+            x2' = chi' (`igc.igc_model.course_rows`: the plant's own course rate);
     "pn":   x1 = the range-scaled miss distance at range r (`kinematic_guidance`, the IGC's
             loop that flies), x2 a decoupled slot;
     "open": no guidance loop (the bank command held), x1, x2 decoupled slots.

@@ -3,10 +3,10 @@
     python -m baseline.report [--param-file FILE] [--json]
 
 The loop is the one the law flies, linearised (`baseline.linear`): broken at the plant
-input (the three commands), `controller.margins.loop_margins` gives the balanced disk
+input (the three commands), `igc.margins.loop_margins` gives the balanced disk
 margins loop-at-a-time at each actuator and all channels at once (D-scaled mu bound) and
 the delay margin in samples, exactly as `mav-igc modes --closed-loop --margins` does for
-the IGC; `controller.modes.mode_summary` names the closed-loop modes by participation.
+the IGC; `igc.modes.mode_summary` names the closed-loop modes by participation.
 Points: level flight at the law's airspeed with the guidance open (the bank command
 held), with L1 on a straight leg, with PN at r0; the IGC's design point (8 m/s, 0.8 rad/s,
 1 m/s climb) with the guidance open and with PN at r0. Extra samples of delay (0, 1, 2):
@@ -70,7 +70,7 @@ def loop_report(p: BaselineParams, guidance: str, turn_rate: float = 0.0,
 def pole_table(Acl: np.ndarray, dt: float = SAMPLE_PERIOD) -> list[dict]:
     """Every closed-loop pole (continuous equivalent ln(z)/dt; one of each conjugate
     pair), slowest first, with wn [rad/s], zeta and its three most participating states
-    (controller.modes.participation)."""
+    (igc.modes.participation)."""
     from mavigc.components.igc.modes import continuous_poles, participation
 
     ev, P = participation(Acl)

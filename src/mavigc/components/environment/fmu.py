@@ -1,7 +1,7 @@
 """`MavEnvironmentSlave`: the Environment as an FMI 2.0 co-simulation FMU (pythonfmu 0.7.0).
 
 The whole FMU: the interface is `environment.interface.DECLARATION`, the behaviour
-`environment.stepper.STEPPER`; `fmikit.slave.StepperSlave` copies the variables in and out.
+`environment.stepper.STEPPER`; `mavigc.fmi.slave.StepperSlave` copies the variables in and out.
 """
 
 from __future__ import annotations

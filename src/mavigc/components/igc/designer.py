@@ -604,7 +604,7 @@ def _robust_report(cs: CaseSet, F: np.ndarray) -> dict:
 
 def margins_at(F: np.ndarray, model: IgcModel) -> dict:
     """Disk margins per channel and all at once (D-scaled mu bound) and the delay margin at
-    the plant input of `model` closed by F (controller.margins)."""
+    the plant input of `model` closed by F (igc.margins)."""
     from mavigc.components.igc.margins import loop_margins
 
     Ad, Bd = discretize(model.A, model.B, SAMPLE_PERIOD)

@@ -1,7 +1,7 @@
 """`IgcControllerSlave`: the sampled IGC / roll-hold law as an FMI 2.0 co-simulation FMU.
 
-The whole FMU: the interface is `controller.interface.DECLARATION`, the behaviour
-`controller.stepper.STEPPER` (timing there); `fmikit.slave.StepperSlave` copies the
+The whole FMU: the interface is `igc.interface.DECLARATION`, the behaviour
+`igc.stepper.STEPPER` (timing there); `mavigc.fmi.slave.StepperSlave` copies the
 variables in and out. numpy only at run time (no cvxpy, no scipy).
 
 Gain files: `gain_file` = "" uses the packaged resources controller/data/igc_gain.json and

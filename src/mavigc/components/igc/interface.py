@@ -17,7 +17,7 @@ from mavigc.fmi.component import Declaration, integer, real, string
 __all__ = ["DECLARATION", "LAW_OPTIONS"]
 
 _GAIN = load_gain_file(None, "igc")
-#: the law's reference-shaping and transfer options, their defaults (`controller.law`
+#: the law's reference-shaping and transfer options, their defaults (`igc.law`
 #: LawParams takes them from here): issue 10's measured choices, README "Law"
 LAW_OPTIONS = {"climb_rate_max": 1.0, "h_error_max": 3.0, "transfer_time": 1.0}
 _R0 = float(_GAIN.doc.get("reference_range", 0.0))  # r0 [m]: y_d = d at the start

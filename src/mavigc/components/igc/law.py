@@ -61,7 +61,7 @@ __all__ = ["LawInput", "LawState", "Mode", "ModeError", "LawParams", "load_law_p
 
 
 #: Slots of the law's input vector u: the controller's declared inputs in declaration order
-#: (LawInput.Q = 0 ... LawInput.MODE; units in `controller.interface`). The first seven are
+#: (LawInput.Q = 0 ... LawInput.MODE; units in `igc.interface`). The first seven are
 #: the measured Y = [q, theta, h, p, r, phi, d].
 LawInput = IntEnum("LawInput", {n.upper(): i for i, n in enumerate(DECLARATION.inputs)})
 

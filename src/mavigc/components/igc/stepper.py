@@ -1,9 +1,9 @@
 """The IgcController as a pure discrete-time stepper (`STEPPER`), no FMI.
 
-The law (`controller.law`) samples on the grid k * 0.02 s. `step(t, dt, x, u, params)`
+The law (`igc.law`) samples on the grid k * 0.02 s. `step(t, dt, x, u, params)`
 runs the law from the inputs present at t (zero-order hold of u over the step) at every
 sample instant in [t, t + dt) and holds its command until the next one: the state x is the
-law's state (`controller.law.LawState`: the held command [elevator rad, rudder rad,
+law's state (`igc.law.LawState`: the held command [elevator rad, rudder rad,
 thrust N], the transfer offset, the shaped altitude reference, the last mode, waypoint and
 roll reference); the output is the held command. With a Gauss-Seidel
 master in the order supervisor -> controller -> plant, the command applied over

@@ -1,7 +1,7 @@
 """`MavPlantSlave`: the MAV plant as an FMI 2.0 co-simulation FMU (pythonfmu 0.7.0).
 
 The whole FMU: the interface is `plant.interface.DECLARATION`, the behaviour
-`plant.stepper.STEPPER` (timing there); `fmikit.slave.StepperSlave` copies the variables
+`plant.stepper.STEPPER` (timing there); `mavigc.fmi.slave.StepperSlave` copies the variables
 in and out. No direct feedthrough: during doStep(t, dt) the inputs set before the call are
 held; the outputs afterwards are the state at t + dt.
 """

@@ -550,7 +550,7 @@ def emit(dest: str | Path) -> Path:
 
 
 def build_native(dest: str | Path) -> Path:
-    """FMU build hook, called on the *vendored* copy of this module (fmikit.build): the
+    """FMU build hook, called on the *vendored* copy of this module (mavigc.fmi.build): the
     kernel of the vendored sources into `dest` (`<vendored plant>/_native`). Refuses when
     `dest` is not beside this module's own sources, so a sidecar can only vouch for the
     code the library was translated from."""

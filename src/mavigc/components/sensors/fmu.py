@@ -1,7 +1,7 @@
 """`MavSensorsSlave`: the Sensors as an FMI 2.0 co-simulation FMU (pythonfmu 0.7.0).
 
 The whole FMU: the interface is `sensors.interface.DECLARATION`, the behaviour
-`sensors.stepper.STEPPER`; `fmikit.slave.StepperSlave` copies the variables in and out.
+`sensors.stepper.STEPPER`; `mavigc.fmi.slave.StepperSlave` copies the variables in and out.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """`WaypointSupervisorSlave`: Algorithm I as an FMI 2.0 co-simulation FMU (pythonfmu 0.7.0).
 
 The whole FMU: the interface is `supervisor.interface.DECLARATION`, the behaviour
-`supervisor.stepper.STEPPER` (timing there); `fmikit.slave.StepperSlave` copies the
+`supervisor.stepper.STEPPER` (timing there); `mavigc.fmi.slave.StepperSlave` copies the
 variables in and out.
 """
 

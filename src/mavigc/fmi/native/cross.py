@@ -20,7 +20,7 @@ copied to linux64), and darwin64 holds one universal Mach-O of both Mac binaries
 llvm-lipo (Debian package llvm) is there, else the x86-64 one (arm64 Macs run it under
 Rosetta 2). An FMI 3.0 archive has every target in its own standard folder.
 
-Same flags as the local build (native.build.CFLAGS): IEEE arithmetic in source order.
+Same flags as the local build (fmi.native.build.CFLAGS): IEEE arithmetic in source order.
 Results equal the local build bit for bit where the C library's libm is the same; on
 another platform libm differs in the last bits of exp, pow, sin, ... (docs/interop.md
 has the measured differences).

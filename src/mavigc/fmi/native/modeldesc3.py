@@ -1,8 +1,8 @@
 """The FMI 3.0 modelDescription.xml (and sources/buildDescription.xml) of a native FMU,
-from the same `fmikit.component.Declaration` as the FMI 2.0 one (native.modeldesc).
+from the same `mavigc.fmi.component.Declaration` as the FMI 2.0 one (fmi.native.modeldesc).
 
 Everything the FMI 2.0 description says is said again in FMI 3.0's words, from the same
-`native.modeldesc.fmi_variables` (causality, variability, initial, exact start values,
+`fmi.native.modeldesc.fmi_variables` (causality, variability, initial, exact start values,
 units and display units, min/max/nominal):
 
 - types: Real -> Float64, Integer -> Int32, Boolean, String (start as <Start value>);

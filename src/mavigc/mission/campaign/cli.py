@@ -4,7 +4,7 @@
 Exit codes: 0 every run finished (whatever their outcomes: they are in the table), 2 bad
 input (one line naming the file and key; nothing written), 130 interrupted by Ctrl-C
 (SIGINT), 143 by SIGTERM (what finished is kept and reported; --resume completes it), as
-`mav-igc run` (master.interrupt).
+`mav-igc run` (cosim.interrupt).
 """
 
 from __future__ import annotations

@@ -7,8 +7,8 @@
  *   controller/law.py      initial, step (bumpless transfer), _shaped_altitude,
  *                          scaled_miss_distance, _raw: U = U_trim [+ u_ff dphi]
  *                          [+ u_c h_rate] + F (Y - Y_trim - R), saturated
- * The gains are the packaged gain files, loaded and validated by controller.gains at build
- * time and compiled in (IgcController_gen.c, native.controller: the arrays of each
+ * The gains are the packaged gain files, loaded and validated by igc.gains at build
+ * time and compiled in (IgcController_gen.c, igc.native: the arrays of each
  * GainFile with its climb feed-forward, the reference range r0, the law's input and state
  * slot numbers, the period); gain_file / rollhold_gain_file other than "" are refused at
  * initialisation (the pythonfmu IgcController reads them).
@@ -22,11 +22,11 @@
  */
 
 typedef struct {
-    /* configuration (controller.law.LawParams' options) */
+    /* configuration (igc.law.LawParams' options) */
     double climb_rate_max; /* [m/s] */
     double h_error_max;    /* [m] */
     double transfer_time;  /* [s] */
-    /* state (controller.law.LawState slots) */
+    /* state (igc.law.LawState slots) */
     double x[CTL_NS];
 } CtlData;
 
@@ -42,7 +42,7 @@ static double ctl_py_min(double a, double b) { return b < a ? b : a; }
 static double ctl_np_maximum(double a, double b) { return (a > b || isnan(a)) ? a : b; }
 static double ctl_np_minimum(double a, double b) { return (a < b || isnan(a)) ? a : b; }
 
-/* controller.stepper.configure: the gain files (compiled in), the law options */
+/* igc.stepper.configure: the gain files (compiled in), the law options */
 static int model_configure(MavInstance *m) {
     static const char *const names[3] = {"climb_rate_max", "h_error_max", "transfer_time"};
     double values[3];
@@ -72,7 +72,7 @@ static int model_configure(MavInstance *m) {
     return 0;
 }
 
-/* controller.law.initial: the held command is the IGC operating-point trim, nothing shaped
+/* igc.law.initial: the held command is the IGC operating-point trim, nothing shaped
  * or switched yet */
 static void model_initial(MavInstance *m, double t0) {
     double *x = CD(m)->x;
@@ -85,7 +85,7 @@ static void model_initial(MavInstance *m, double t0) {
     x[CTL_S_H_RATE] = 0.0;
 }
 
-/* controller.law.output: the held command */
+/* igc.law.output: the held command */
 static void model_output(MavInstance *m, double t) {
     (void)t;
     V_elevator_cmd = CD(m)->x[0];
@@ -93,13 +93,13 @@ static void model_output(MavInstance *m, double t) {
     V_thrust_cmd = CD(m)->x[2];
 }
 
-/* controller.law.scaled_miss_distance: y_d = d (r0 / max(r_a, r0))^2 */
+/* igc.law.scaled_miss_distance: y_d = d (r0 / max(r_a, r0))^2 */
 static double ctl_scaled_miss_distance(double d, double r_a, double r0) {
     if (!(isfinite(r0) && isfinite(r_a))) return d;
     return d * py_pow(r0 / ctl_py_max(r_a, r0), 2.0);
 }
 
-/* controller.law._shaped_altitude: h_new, its rate and the altitude the law feeds back */
+/* igc.law._shaped_altitude: h_new, its rate and the altitude the law feeds back */
 static void ctl_shaped_altitude(const CtlData *cd, double h, double h_ref, double dt,
                                 double *h_new, double *h_rate, double *h_law) {
     double h_c = cd->x[CTL_S_H_CMD], move, e;
@@ -115,7 +115,7 @@ static void ctl_shaped_altitude(const CtlData *cd, double h, double h_ref, doubl
     *h_rate = (limited && !first) ? move / dt : 0.0; /* no feed-forward when unshaped */
 }
 
-/* controller.law._raw: the unsaturated command of the current mode's law, and its gain */
+/* igc.law._raw: the unsaturated command of the current mode's law, and its gain */
 static int ctl_raw(MavInstance *m, const double *u, double h_c, double h_rate, double y_d,
                    double va, double raw[3], const CtlGain **gain) {
     double y[CTL_NY], dy[CTL_NY], cmd[3], h_err, dphi;
@@ -160,7 +160,7 @@ static int ctl_raw(MavInstance *m, const double *u, double h_c, double h_rate, d
     return 0;
 }
 
-/* controller.law.step: one sample at time t, the state x updated in place */
+/* igc.law.step: one sample at time t, the state x updated in place */
 static int ctl_step(MavInstance *m, double t, const double *u, double dt) {
     CtlData *cd = CD(m);
     double *x = cd->x, out[CTL_NS], raw[3], h_new, h_rate, h_law, y_d, w, mode, phi_ref, wp;
@@ -195,7 +195,7 @@ static int ctl_step(MavInstance *m, double t, const double *u, double dt) {
     return 0;
 }
 
-/* controller.stepper._step: law.step at every sample instant k * 0.02 s in [t, t + dt),
+/* igc.stepper._step: law.step at every sample instant k * 0.02 s in [t, t + dt),
  * the inputs held */
 static int model_step(MavInstance *m, double t, double dt) {
     double lo = ceil(t / CTL_PERIOD - CTL_CLOCK_RTOL);

@@ -7,7 +7,7 @@
  *   plant/integrate.py  advance_sampled, substeps_for (the integer substep grid)
  *   plant/dynamics.py   saturate_inputs, at_limits
  *   plant/params.py     load_params, params_from_dict, _check_physical (the data file)
- * Generated from the Python source (MavPlant_gen.c, by native.plant): the data-file schema,
+ * Generated from the Python source (MavPlant_gen.c, by plant.native): the data-file schema,
  * the packaged mav150.toml (its text, parsed here like any param_file), the folding of the
  * parameters into the equations' constants (dynamics._fold, traced), air_data and
  * ground_velocity (translated by plant.kernel), which state slot each output is; the RK4

@@ -11,10 +11,10 @@
  *                            waypoint, the leg start), leg_geometry, output (course, h_ref,
  *                            cross_track, track_angle_error)
  *   supervisor/params.py     parse_waypoints ("n,e" or "n,e,h"), SupervisorParams' checks
- *   fmikit/component.py      SampleClock.ticks
+ *   mavigc.fmi/component.py      SampleClock.ticks
  * Python's float() and math.hypot are reproduced (py_float, py_hypot: CPython's algorithms),
  * the rest are the C library's functions Python's math calls.
- * Generated (WaypointSupervisor_gen.c, native.supervisor): the event and mode codes, the
+ * Generated (WaypointSupervisor_gen.c, supervisor.native): the event and mode codes, the
  * choices of on_missed / reach_check / chi_source / feasibility / missed_arming,
  * MIN_COURSE_SPEED, pi and the clock's tolerance.
  */
@@ -657,7 +657,7 @@ static void sup_update(MavInstance *m, double t) {
     }
 }
 
-/* supervisor.stepper._step with fmikit.component.SampleClock.ticks */
+/* supervisor.stepper._step with mavigc.fmi.component.SampleClock.ticks */
 static int model_step(MavInstance *m, double t, double dt) {
     SupData *d = SD(m);
     const double period = d->sample_period;

@@ -2,7 +2,7 @@
  * FMI 2.0 co-simulation shell (mavfmu_shell.c) and one component's model code.
  *
  * One translation unit per FMU (<Model>_fmu.c, generated) includes, in this order:
- *   <Model>_vars.h     generated from the component's fmikit Declaration: the variable
+ *   <Model>_vars.h     generated from the component's mavigc.fmi Declaration: the variable
  *                      table (value reference = index), per-type start values, the
  *                      V_<name> accessors, the GUID and the step rules
  *   mavfmu.h           this file
@@ -12,7 +12,7 @@
  * so every internal symbol is static: several FMUs link into one program without clashes
  * (define FMI2_FUNCTION_PREFIX for a static link, as FMI 2.0 section 2.1.1 describes).
  *
- * The model hooks mirror the component's Python stepper (fmikit.component.Stepper):
+ * The model hooks mirror the component's Python stepper (mavigc.fmi.component.Stepper):
  *   int  model_configure(m)          parameters -> configuration and calculatedParameters;
  *                                    0, or -1 after mav_fail() said why
  *   void model_initial(m, t0)        the state at the start time t0 [s]
@@ -58,7 +58,7 @@ typedef struct MavInstance {
     int logging_on;                  /* fmi2Instantiate loggingOn / fmi2SetDebugLogging */
     unsigned categories;             /* enabled categories (bits of MAV_LOG_*) */
     char *resources;                 /* fmuResourceLocation as given (may be NULL) */
-    /* the FMI state machine (as fmikit.base.MavFmuBase keeps it) */
+    /* the FMI state machine (as mavigc.fmi.base.MavFmuBase keeps it) */
     int state;                       /* MAV_INSTANTIATED ... */
     int setup_done;                  /* fmi2SetupExperiment was called */
     double t0;                       /* startTime [s] */

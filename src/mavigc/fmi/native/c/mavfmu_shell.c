@@ -2,8 +2,8 @@
  * generic shell logic it shares with the FMI 3.0 API (mavfmu_shell3.c).
  *
  * Generic: everything component-specific comes from the generated <Model>_vars.h (the
- * variables of the component's fmikit Declaration) and the model hooks (mavfmu.h). It
- * enforces the rules fmikit.base.MavFmuBase enforces in the pythonfmu builds (the call
+ * variables of the component's mavigc.fmi Declaration) and the model hooks (mavfmu.h). It
+ * enforces the rules mavigc.fmi.base.MavFmuBase enforces in the pythonfmu builds (the call
  * sequence of FMI 2.0.4 section 4.2.4, the causality/variability rules of section 2.2.7,
  * the communication point and step checks of section 4.2.2, finite Real inputs and
  * parameters), with the statuses FMI 2.0 defines for them, which pythonfmu cannot return:
@@ -38,7 +38,7 @@
 
 #define MAV_MAGIC 0x4d415646u /* "MAVF" */
 #define MAV_STATE_MAGIC 0x4d415653u /* "MAVS" */
-#define MAV_TIME_RTOL 1e-9 /* as fmikit.base: communication points, fixed steps */
+#define MAV_TIME_RTOL 1e-9 /* as mavigc.fmi.base: communication points, fixed steps */
 
 /* ------------------------------------------------------------------ the API's words */
 #ifndef MAV_FMI3
@@ -607,7 +607,7 @@ static MavStatus mav_reset(MavInstance *m, const char *call) {
     return MAV_OK;
 }
 
-/* fmikit.base.MavFmuBase._get: a value set in initialization mode since the outputs were
+/* mavigc.fmi.base.MavFmuBase._get: a value set in initialization mode since the outputs were
  * made (m->stale, `_set`) makes the initial outputs follow it before they are read, so a
  * master's repeated outputs -> inputs passes settle a chain (plant -> sensors ->
  * supervisor -> controller); a failure is left to fmi2ExitInitializationMode, as at
@@ -673,7 +673,7 @@ static MavStatus mav_step_refused(MavInstance *m, double t, double dt, const cha
 }
 
 /* canHandleVariableCommunicationStepSize = false: one constant step, a whole number of
- * the declared period (fmikit.base.MavFmuBase._fixed_step_ok) */
+ * the declared period (mavigc.fmi.base.MavFmuBase._fixed_step_ok) */
 static int mav_fixed_step_ok(MavInstance *m, double dt) {
     double n;
     if (m->has_dt) return fabs(dt - m->dt) <= MAV_TIME_RTOL * m->dt;
@@ -686,7 +686,7 @@ static int mav_fixed_step_ok(MavInstance *m, double dt) {
     return 0;
 }
 
-/* one communication step [t, t + dt): the checks of fmikit.base, then the model */
+/* one communication step [t, t + dt): the checks of mavigc.fmi.base, then the model */
 static MavStatus mav_do_step(MavInstance *m, double t, double dt) {
     char a[40], b[40];
     MavStatus st;
@@ -718,7 +718,7 @@ static MavStatus mav_do_step(MavInstance *m, double t, double dt) {
     for (k = 0; k < MAV_N_STEP_INPUTS; ++k) {
         const MavVar *v = &MAV_VARS[MAV_STEP_INPUTS[k]];
         if (!isfinite(m->r[v->slot])) {
-            /* name every non-finite one, as fmikit.base does */
+            /* name every non-finite one, as mavigc.fmi.base does */
             char list[2048];
             size_t pos = 0;
             int j;

@@ -70,7 +70,7 @@ enum { MAV_FLOAT32 = 4, MAV_INT8, MAV_UINT8, MAV_INT16, MAV_UINT16, MAV_UINT32, 
 #define MAV_TXT_GET_STATE "fmi3GetFMUState"
 #define MAV_STEP_STATE_NAME "Step Mode"
 /* FMI 3.0's independent variable `time`: value reference after every declared one
- * (native.modeldesc3.time_value_reference), a Float64 the host may get, never set */
+ * (fmi.native.modeldesc3.time_value_reference), a Float64 the host may get, never set */
 #define MAV_INDEPENDENT_VR ((MavValueReference)MAV_N_VARS)
 
 /* the host's logMessage (not printf-style): '#' doubled */

@@ -1,0 +1,1 @@
+"""SimpleController: the worked example of docs/develop.md "Adding a component"."""
