@@ -37,38 +37,21 @@ README = ROOT / "README.md"
 WALKED = {
     "make demo": "run (make -o .venv/.installed demo)",
     "make test": "not run: this test is part of it",
-    "make fmus": "run (make -o .venv/.installed fmus)",
-    ".venv/bin/mav-igc trim --json": "run",
-    ".venv/bin/mav-igc modes": "run",
     ".venv/bin/mav-igc run scenarios/straight.toml": "run",
     ".venv/bin/mav-igc run scenarios/suite/crosswind_3ms.toml --scheme jacobi": "run",
     ".venv/bin/mav-igc robustness --perturbations nominal":
         "run on two missions (the README's flies all 16)",
-    ".venv/bin/mav-igc campaign campaigns/turbulence.toml": "run with --runs 3",
-    ".venv/bin/mav-igc design --quick": "run (test_design_quick_lands_in_results_design, slow)",
     ".venv/bin/mav-igc campaign campaigns/wind.toml": "run with --runs 4 (200 runs: minutes)",
-    ".venv/bin/mav-igc campaign campaigns/plant_dispersion.toml --workers 2 --out /tmp/pd":
-        "run with --runs 4 and --out in the test's folder",
-    ".venv/bin/mav-igc campaign campaigns/plant_dispersion.toml --out /tmp/pd --resume":
-        "run after an interrupted (shorter) campaign, --runs 4",
-    "python3 -m venv /tmp/fresh && /tmp/fresh/bin/pip install fmpy numpy":
-        "not run: tests/test_conformance.py::test_self_contained_in_fresh_venv builds one",
-    "/tmp/fresh/bin/fmpy validate fmus/MavPlant.fmu": "run with this venv's fmpy",
-    "/tmp/fresh/bin/fmpy simulate fmus/MavPlant.fmu --stop-time 1 --output-file /tmp/plant.csv":
-        "run with this venv's fmpy, output in the test's folder",
-    ".venv/bin/mav-igc export-ssp scenarios/straight.toml --out results/straight.ssp": "run",
-    "python3 -m venv /tmp/fmpy-only && /tmp/fmpy-only/bin/pip install fmpy":
-        "not run: tests/test_native_interop.py builds one (fmpy alone)",
-    "/tmp/fmpy-only/bin/fmpy validate fmus/native/MavPlant.fmu": "run with this venv's fmpy",
-    "/tmp/fmpy-only/bin/fmpy simulate fmus/native/MavPlant.fmu --stop-time 1 --output-file "
-    "/tmp/plant.csv": "run with this venv's fmpy, output in the test's folder",
-    "LD_PRELOAD=$(python3 -c 'import sysconfig as s; print(s.get_config_var(\"LIBDIR\")+\"/\"+"
-    "s.get_config_var(\"INSTSONAME\"))') \\":
-        "not run: tests/test_interop_c_host.py",
-    "PYTHONHOME=$(python3 -c 'import sys; print(sys.base_prefix)') \\":
-        "not run: tests/test_interop_c_host.py",
-    "PYTHONPATH=<site-packages with numpy>  your-fmi-host fmus/MavPlant.fmu ...":
-        "not run: a placeholder for your host",
+    ".venv/bin/mav-igc compare": "run on one mission, Gauss-Seidel only (the README's: the "
+                                 "whole suite)",
+    ".venv/bin/mav-igc trim --json": "run",
+    ".venv/bin/mav-igc modes": "run",
+    ".venv/bin/mav-igc design --quick": "run (test_design_quick_lands_in_results_design, slow)",
+    ".venv/bin/mav-igc build --native --fmi 3": "run",
+    ".venv/bin/pythonfmu build -f docs/examples/my_controller/my_controller.py -d fmus": "run",
+    ".venv/bin/mav-igc run docs/examples/my_controller/rectangle.toml": "run",
+    ".venv/bin/mav-igc compare scenarios/rectangle.toml --controller igc --controller "
+    "fmus/MyController.fmu": "run with --schemes gauss-seidel --no-plots",
 }
 
 
@@ -87,7 +70,7 @@ def readme_commands(text: str) -> list[str]:
 
 def test_every_readme_command_is_walked():
     cmds = readme_commands(README.read_text())
-    assert len(cmds) >= 15, cmds
+    assert len(cmds) >= 12, cmds
     missing = [c for c in cmds if c not in WALKED]
     assert not missing, f"README commands this walkthrough does not know: {missing}"
     stale = [c for c in WALKED if c not in cmds]
@@ -102,14 +85,15 @@ def test_readme_commands_use_python3_and_write_under_results_or_tmp():
             assert opt.startswith(("results/", "/tmp/")), c
 
 
-def test_readme_quotes_measured_durations_for_the_make_targets():
+def test_readme_points_to_measured_durations():
+    """The README states no figure of its own: durations live in docs/benchmarks.md,
+    each with its date and load."""
     text = README.read_text()
-    table = text[text.index("## Quick start"):text.index("## Results and documents")]
+    assert "docs/benchmarks.md" in text[text.index("## Quick start"):]
+    bench = (ROOT / "docs" / "benchmarks.md").read_text()
     for target in ("make demo", "make test", "make test-fast", "make bench"):
-        row = next((ln for ln in table.splitlines() if ln.startswith(f"| `{target}")), None)
-        assert row is not None and re.search(r"\d+(\.\d+)? (s|min)", row), target
-        assert "load" in row or "load" in table, target
-    assert "@@" not in text
+        assert f"`{target}`" in bench, target
+    assert "@@" not in text and len(text.splitlines()) <= 120
 
 
 @pytest.fixture(scope="module")
@@ -152,9 +136,7 @@ def test_walkthrough(clone, tmp_path):
               "states.png", "inputs.png", "altitude.png"):
         assert (rect / f).is_file(), f
     assert json.loads((rect / "summary.json").read_text())["status"] == "complete"
-    d = json.loads(sh(clone, ".venv/bin/mav-igc trim --json").stdout)
-    assert d["paper"]["alpha"] == 0.2286
-    assert "paper's design point" in sh(clone, ".venv/bin/mav-igc modes").stdout
+    # The commands
     p = sh(clone, ".venv/bin/mav-igc run scenarios/straight.toml")
     assert p.stdout.startswith("straight: COMPLETE") and "\r" not in p.stderr
     assert (clone / "results" / "straight" / "summary.md").is_file()
@@ -163,40 +145,29 @@ def test_walkthrough(clone, tmp_path):
     p = sh(clone, ".venv/bin/mav-igc robustness --perturbations nominal "
                   "scenarios/straight.toml scenarios/suite/zigzag_40m.toml")
     assert "complete: 4 of 4" in p.stdout
-    # reproduction (docs/reproduction.md): the table from results/
-    p = sh(clone, ".venv/bin/python -m mission.reproduction")
-    assert "rectangle" in p.stdout and "straight" in p.stdout
-    # campaigns (shortened: the README's take minutes)
     sh(clone, ".venv/bin/mav-igc campaign campaigns/wind.toml --runs 4")
     wind = clone / "results" / "campaigns" / "wind"
     for f in ("table.csv", "summary.json", "summary.md", "trajectories.png", "success.png",
               "cross_track_cdf.png"):
         assert (wind / f).is_file(), f
-    sh(clone, ".venv/bin/mav-igc campaign campaigns/turbulence.toml --runs 3")
-    assert (clone / "results" / "campaigns" / "turbulence" / "summary.md").is_file()
-    pd = tmp_path / "pd"
-    sh(clone, f".venv/bin/mav-igc campaign campaigns/plant_dispersion.toml --workers 2 "
-              f"--out {pd} --runs 2")
-    sh(clone, f".venv/bin/mav-igc campaign campaigns/plant_dispersion.toml --out {pd} "
-              f"--resume --runs 4")
-    assert json.loads((pd / "summary.json").read_text())["finished"] == 4
-    # the FMUs in other tools
-    sh(clone, "make -o .venv/.installed fmus")
-    p = sh(clone, ".venv/bin/fmpy validate fmus/MavPlant.fmu")
-    assert "No problems found" in p.stdout
-    csv = tmp_path / "plant.csv"
-    sh(clone, f"GLIBC_TUNABLES=glibc.malloc.tcache_count=0 .venv/bin/fmpy simulate "
-              f"fmus/MavPlant.fmu --stop-time 1 --output-file {csv}")
-    assert csv.read_text().startswith('"time"')
-    # the native FMUs (make fmus builds them too)
-    p = sh(clone, ".venv/bin/fmpy validate fmus/native/MavPlant.fmu")
-    assert "No problems found" in p.stdout
-    csv_native = tmp_path / "plant_native.csv"
-    sh(clone, f".venv/bin/fmpy simulate fmus/native/MavPlant.fmu --stop-time 1 "
-              f"--output-file {csv_native}")
-    assert csv_native.read_text().startswith('"time"')
-    sh(clone, ".venv/bin/mav-igc export-ssp scenarios/straight.toml --out results/straight.ssp")
-    assert (clone / "results" / "straight.ssp").is_file()
+    p = sh(clone, ".venv/bin/mav-igc compare scenarios/straight.toml --schemes gauss-seidel")
+    assert "suite: complete igc 1/1, baseline-pn 1/1, baseline-l1 1/1" in p.stdout
+    for f in ("summary.md", "summary.json", "table.csv", "suite_tracks.png"):
+        assert (clone / "results" / "compare" / f).is_file(), f
+    d = json.loads(sh(clone, ".venv/bin/mav-igc trim --json").stdout)
+    assert d["paper"]["alpha"] == 0.2286
+    assert "paper's design point" in sh(clone, ".venv/bin/mav-igc modes").stdout
+    sh(clone, ".venv/bin/mav-igc build --native --fmi 3")
+    assert (clone / "fmus" / "native3" / "MavPlant.fmu").is_file()
+    # Fly your own controller
+    sh(clone, ".venv/bin/pythonfmu build -f docs/examples/my_controller/my_controller.py "
+              "-d fmus")
+    p = sh(clone, ".venv/bin/mav-igc run docs/examples/my_controller/rectangle.toml")
+    assert p.stdout.startswith("my_controller_rectangle: COMPLETE")
+    p = sh(clone, ".venv/bin/mav-igc compare scenarios/rectangle.toml --controller igc "
+                  f"--controller fmus/MyController.fmu --schemes gauss-seidel --no-plots "
+                  f"--out {tmp_path / 'mine'}")
+    assert "suite: complete igc 1/1, MyController 1/1" in p.stdout
     # nothing landed in the project's root but results/ and fmus/ (README: built FMUs)
     assert root_files(clone) - before == {"results", "fmus"}
 

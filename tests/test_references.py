@@ -76,3 +76,26 @@ def test_paper_mission_matches_stored_trajectory(name):
         assert not bad.any(), (f"{name}: {col} differs first at t = "
                                f"{rows[np.argmax(bad), 0]:g} s "
                                f"({rows[np.argmax(bad), j]!r} vs {stored[np.argmax(bad), j]!r})")
+
+
+_GEN = re.compile(r"(<!-- generated: (?P<name>[\w:]+) [^\n]*-->\n)(?P<body>.*?)"
+                  r"(<!-- end generated -->)", re.S)
+
+
+def test_components_page_is_the_registry():
+    """docs/components.md's generated blocks are mission.contract's tables (the registry
+    and the roles): MAV_IGC_REGENERATE=1 rewrites them."""
+    from mavigc.mission.contract import BLOCKS
+
+    path = ROOT / "docs" / "components.md"
+    text = path.read_text(encoding="utf-8")
+    blocks = list(_GEN.finditer(text))
+    assert {m["name"] for m in blocks} == set(BLOCKS)
+    if regenerating():
+        for m in reversed(blocks):
+            text = text[:m.start("body")] + BLOCKS[m["name"]]() + "\n" + text[m.end("body"):]
+        path.write_text(text, encoding="utf-8")
+        return
+    for m in blocks:
+        assert m["body"] == BLOCKS[m["name"]]() + "\n", (
+            f"docs/components.md block {m['name']!r} differs; MAV_IGC_REGENERATE=1 rewrites it")
