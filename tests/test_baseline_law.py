@@ -229,7 +229,7 @@ def test_stepper_holds_between_samples_and_restores_its_state():
 def test_bad_parameters_name_themselves(tmp_path):
     with pytest.raises(BaselineParamError, match="'guidance'.*'L1'"):
         configure({"guidance": "L1", "param_file": ""})
-    with pytest.raises(BaselineParamError, match="cannot read"):
+    with pytest.raises(BaselineParamError, match="none.toml: baseline parameter file not found"):
         configure({"guidance": "pn", "param_file": str(tmp_path / "none.toml")})
     from mavigc.components.baseline.params import packaged_path
 

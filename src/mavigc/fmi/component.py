@@ -389,6 +389,15 @@ class SampleClock:
         hi = math.ceil((t + dt) / self.period - self.rel_tol)
         return range(lo, hi)
 
+    def ahead(self, t: float, dt: float, k: int) -> range:
+        """`ticks(t, dt)` of a stateful sampler whose state is at sample `k`: a step that
+        goes back before k (a host that rewinds without restoring the state) raises."""
+        ticks = self.ticks(t, dt)
+        if len(ticks) and ticks[-1] < k:
+            raise ParameterError(f"step from t = {t!r} s goes back to sample {ticks[-1]} "
+                                 f"from {k}")
+        return ticks
+
     def is_multiple(self, dt: float) -> bool:
         """True if the step dt [s] is a positive integer number of periods."""
         n = round(dt / self.period)

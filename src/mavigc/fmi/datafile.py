@@ -30,7 +30,7 @@ from typing import Any
 from mavigc.fmi.errors import FileReadError, InputError
 
 __all__ = ["MAX_BYTES", "read_bytes", "read_text", "read_toml", "read_json", "show_path",
-           "FileReadError", "DataFileError", "Entry", "UNIT_SCALE", "read_entries"]
+           "FileReadError", "DataFileError", "Entry", "UNIT_SCALE", "UNIT_SI", "read_entries"]
 
 #: the largest data file we read [bytes]; ours are a few kB (a scenario, a gain file)
 MAX_BYTES = 16 * 1024 * 1024
@@ -137,6 +137,14 @@ UNIT_SCALE: dict[str, float] = {
 }
 
 
+#: unit -> the SI unit it converts to (what `Entry.si` accepts)
+UNIT_SI: dict[str, str] = {
+    "1": "1", "": "1", "s": "s", "ms": "s", "m": "m", "ft": "m", "m/s": "m/s", "kt": "m/s",
+    "1/s": "1/s", "rad": "rad", "deg": "rad", "rad/s": "rad/s", "deg/s": "rad/s",
+    "deg/h": "rad/s",
+}
+
+
 class DataFileError(InputError):
     """A data file's entry is malformed (names the file and the key)."""
 
@@ -147,11 +155,13 @@ class Entry:
 
     unit: the one unit the file must give, the value taken as it is; None: any unit of
         `UNIT_SCALE`, the value converted to SI (an int with unit "1" stays an int).
+    si: with unit None, only the units that convert to this SI unit ("rad": rad or deg).
     text: the value may be text (kept as is) or, with `flag`, true/false.
     section: the [section] holding the key in a sectioned file (None: top level).
     """
 
     unit: str | None = None
+    si: str | None = None
     text: bool = False
     flag: bool = False
     section: str | None = None
@@ -220,6 +230,10 @@ def _value(origin: str, full: str, entry: Any, spec: Entry, optional: tuple[str,
     elif unit not in UNIT_SCALE:
         raise DataFileError(f"{where}: unknown unit {unit!r} (known: "
                             f"{', '.join(u for u in UNIT_SCALE if u)})")
+    elif spec.si is not None and UNIT_SI[unit] != spec.si:
+        fits = [u for u, si in UNIT_SI.items() if si == spec.si and u]
+        raise DataFileError(f"{where}: unit must be one of {', '.join(map(repr, fits))}, got "
+                            f"{unit!r}")
     else:
         out = value if isinstance(value, int) and unit in ("1", "") else \
             float(value) * UNIT_SCALE[unit]

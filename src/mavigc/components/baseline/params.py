@@ -12,13 +12,11 @@ Standard library only (the FMU ships this module).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
-from mavigc.fmi.datafile import read_text
+from mavigc.fmi.datafile import DataFileError, Entry, parse_toml, read_entries, read_toml
 from mavigc.fmi.errors import FileReadError, InputError
 
 __all__ = ["BaselineParamError", "BaselineParams", "DesignSpec", "GUIDANCE_CHOICES",
@@ -36,11 +34,6 @@ GUIDANCE_CHOICES = ("pn", "l1")
 
 PARAM_FILE = "baseline.toml"
 DESIGN_FILE = "baseline_design.toml"
-
-#: units a file may give for a key whose SI unit is the dict key, and their scale to SI
-_UNITS = {"rad": {"rad": 1.0, "deg": math.pi / 180.0},
-          "rad/s": {"rad/s": 1.0, "deg/s": math.pi / 180.0}}
-
 
 class BaselineParamError(InputError):
     """A baseline parameter (file key or FMU parameter) is unknown, missing or invalid."""
@@ -182,44 +175,24 @@ def packaged_path(name: str) -> Path:
 
 def read_tables(cls, path: str | Path | None, default: str, what: str) -> tuple[dict, dict]:
     """The ``{value, unit, source}`` tables of a file as (values in SI by key, sources by
-    key), checked against the fields of `cls`."""
+    key), checked against the fields of `cls` (`mavigc.fmi.datafile.read_entries`: an
+    angle may be in deg, a rate in deg/s; every other unit is the field's)."""
     if path is None or str(path) == "":
         text = resources.files(__package__).joinpath("data", default).read_text()
         source = f"baseline/data/{default}"
     else:
         source = str(path)
-        try:
-            text = read_text(path, what)
-        except FileReadError as exc:
-            raise BaselineParamError(f"cannot read {exc}") from None
     try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise BaselineParamError(f"{source}: not valid TOML ({exc})") from None
-    keys = [f.name for f in fields(cls)]
-    unknown, missing = sorted(set(raw) - set(keys)), [k for k in keys if k not in raw]
-    if unknown or missing:
-        raise BaselineParamError(f"{source}: unknown key(s) {unknown}, missing key(s) "
-                                 f"{missing}")
-    values, sources = {}, {}
-    for f in fields(cls):
-        values[f.name], sources[f.name] = _entry(source, f.name, raw[f.name], _unit(f))
-    return values, sources
-
-
-def _entry(source: str, key: str, entry: Any, unit_si: str) -> tuple[float, str]:
-    if not isinstance(entry, dict) or set(entry) != {"value", "unit", "source"}:
-        raise BaselineParamError(f"{source}: key {key!r} must be a table with exactly "
-                                 f"'value', 'unit' and 'source'")
-    value, unit = entry["value"], entry["unit"]
-    scale = _UNITS.get(unit_si, {unit_si: 1.0}).get(unit)
-    if scale is None:
-        raise BaselineParamError(f"{source}: key {key!r}: unit {unit!r} does not fit "
-                                 f"(expected {unit_si!r})")
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise BaselineParamError(f"{source}: key {key!r} must be a finite number, "
-                                 f"got {value!r}")
-    return float(value) * scale, str(entry["source"])
+        if source != str(path):
+            doc = parse_toml(text, source, what)
+        else:
+            doc = read_toml(path, what)
+        schema = {f.name: Entry(si=_unit(f)) if _unit(f) in ("rad", "rad/s")
+                  else Entry(unit=_unit(f)) for f in fields(cls)}
+        values = read_entries(doc, source, schema)
+    except (DataFileError, FileReadError) as exc:
+        raise BaselineParamError(str(exc)) from None
+    return values, {k: str(doc[k]["source"]) for k in values}
 
 
 def load_params(path: str | Path | None = None) -> BaselineParams:

@@ -296,13 +296,10 @@ def _output(t: float, s: EnvState, u, cfg: Config) -> tuple:
 
 
 def _step(t: float, dt: float, s: EnvState, u, cfg: Config):
-    ticks = cfg.clock.ticks(t, dt)
+    ticks = cfg.clock.ahead(t, dt, s.k)
     if len(ticks) == 0:
         return s, s.y
     k_last = ticks[-1]
-    if k_last < s.k:
-        raise ParameterError(f"step from t = {t!r} s goes back to sample {k_last} from "
-                             f"{s.k}")
     x = s.x
     if cfg.turbulent:
         for k in range(s.k + 1, k_last + 1):

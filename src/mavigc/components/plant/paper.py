@@ -6,7 +6,8 @@ in FRD body axes; 3-2-1 Euler angles).
 
 from __future__ import annotations
 
-__all__ = ["PAPER_TRIM", "INITIAL_ALTITUDE", "DESIGN_POINT", "PAPER_OPEN_LOOP", "STALL_SPEED"]
+__all__ = ["PAPER_TRIM", "INITIAL_ALTITUDE", "DESIGN_POINT", "PAPER_OPEN_LOOP", "STALL_SPEED",
+           "CONTROL_PERIOD", "GPS_PERIOD"]
 
 #: paper, table "Initial conditions used for the non-linear simulation" (straight level
 #: flight at 8 m/s): airspeed [m/s], alpha, beta, theta, phi, elevator, rudder [rad],
@@ -31,3 +32,10 @@ PAPER_OPEN_LOOP = {"short_period": {"wn": 35.6, "zeta": 0.285},
 
 #: stall speed [m/s] (paper, table 1): the missions' stall stop condition
 STALL_SPEED = 6.0
+
+#: control update period [s] (paper section V: "control input ... updated every 0.02 s",
+#: 50 Hz): the controllers' and the supervisor's sample period, every FMU's default step
+CONTROL_PERIOD = 0.02
+
+#: GPS fix period [s] (paper section V: 1 Hz GPS)
+GPS_PERIOD = 1.0

@@ -250,12 +250,10 @@ def _output(t: float, s: SensState, u, cfg: Config) -> tuple:
 
 
 def _step(t: float, dt: float, s: SensState, u, cfg: Config):
-    ticks = cfg.clock.ticks(t, dt)
+    ticks = cfg.clock.ahead(t, dt, s.k)
     if len(ticks) == 0:
         return s, s.y
     k_last = ticks[-1]
-    if k_last < s.k:
-        raise ParameterError(f"step from t = {t!r} s goes back to sample {k_last} from {s.k}")
     rng, m = cfg.rng, cfg.m_gps
     bias, gps_j, gps_bias = s.bias, s.gps_j, s.gps_bias
     pending, fix, n_fixes = s.pending, s.fix, s.n_fixes

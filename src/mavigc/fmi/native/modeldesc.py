@@ -120,6 +120,22 @@ def _start_text(v: Var) -> str:
     return str(value)
 
 
+def add_units_logs_experiment(root: Element, decl, stop_time: float) -> None:
+    """UnitDefinitions, LogCategories and DefaultExperiment of `decl` (FMI 2.0 and 3.0
+    write them alike)."""
+    from mavigc.fmi.base import unit_definitions
+
+    defs = unit_definitions((v.unit, v.display_unit) for v in decl.variables
+                            if v.type == "Real")
+    if defs is not None:
+        root.append(defs)
+    cats = SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        SubElement(cats, "Category", name=name, description=text)
+    SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=str(float(stop_time)),
+               stepSize=str(float(decl.step)))
+
+
 def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, str],
                       stateful: bool, source_files: Iterable[str],
                       stop_time: float) -> str:
@@ -127,7 +143,6 @@ def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, st
 
     metadata: generationTool, generationDateAndTime, description, author, license,
     version, copyright (the model-level attributes after guid)."""
-    from mavigc.fmi.base import unit_definitions
 
     fvars = fmi_variables(decl)
     attrib = {"fmiVersion": "2.0", "modelName": decl.model_name, "guid": guid,
@@ -148,15 +163,7 @@ def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, st
     files = SubElement(cs, "SourceFiles")
     for name in source_files:
         SubElement(files, "File", name=name)
-    defs = unit_definitions((v.unit, v.display_unit) for v in decl.variables
-                            if v.type == "Real")
-    if defs is not None:
-        root.append(defs)
-    cats = SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        SubElement(cats, "Category", name=name, description=text)
-    SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=str(float(stop_time)),
-               stepSize=str(float(decl.step)))
+    add_units_logs_experiment(root, decl, stop_time)
     mv = SubElement(root, "ModelVariables")
     for f in fvars:
         v = f.var

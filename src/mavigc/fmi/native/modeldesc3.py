@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from mavigc.fmi.component import Declaration
-from mavigc.fmi.native.modeldesc import LOG_CATEGORIES, fmi_variables
+from mavigc.fmi.native.modeldesc import add_units_logs_experiment, fmi_variables
 
 __all__ = ["FMI3_TYPES", "TIME_NAME", "build_description", "model_description3",
            "time_value_reference"]
@@ -48,8 +48,6 @@ def _start_text(v) -> str:
 def model_description3(decl: Declaration, *, token: str, metadata: Mapping[str, str],
                        stateful: bool, stop_time: float) -> str:
     """modelDescription.xml (FMI 3.0) of the native FMU of `decl` (text, UTF-8)."""
-    from mavigc.fmi.base import unit_definitions
-
     if any(v.name == TIME_NAME for v in decl.variables):
         raise ValueError(f"{decl.model_name}: a declared variable is named {TIME_NAME!r}, "
                          "the name of FMI 3.0's independent variable")
@@ -75,15 +73,7 @@ def model_description3(decl: Declaration, *, token: str, metadata: Mapping[str, 
     if decl.fixed_internal_step is not None:
         cs["fixedInternalStepSize"] = repr(float(decl.fixed_internal_step))
     SubElement(root, "CoSimulation", cs)
-    defs = unit_definitions((v.unit, v.display_unit) for v in decl.variables
-                            if v.type == "Real")
-    if defs is not None:
-        root.append(defs)
-    cats = SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        SubElement(cats, "Category", name=name, description=text)
-    SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=str(float(stop_time)),
-               stepSize=str(float(decl.step)))
+    add_units_logs_experiment(root, decl, stop_time)
     mv = SubElement(root, "ModelVariables")
     for f in fvars:
         v = f.var

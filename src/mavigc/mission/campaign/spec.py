@@ -539,17 +539,21 @@ def _dispersions(raw: dict, err, path: Path, runner: str) -> list[Dispersion]:
     return dispersions
 
 
+def _table(data, key: str, allowed: set[str], err) -> dict:
+    """`data` if it is a table with only `allowed` keys, else the error naming the key."""
+    if not isinstance(data, dict):
+        raise err(key, f"expected a table, got {_show(data)}")
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise err(f"{key}.{unknown[0]}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+    return data
+
+
 def _wind(raw: dict, err) -> tuple[WindSpec, list[Dispersion]] | None:
     """[wind]: the spec and its two dispersions (speed, from), or None."""
     if "wind" not in raw:
         return None
-    w = raw["wind"]
-    if not isinstance(w, dict):
-        raise err("wind", f"expected a table, got {_show(w)}")
-    unknown = sorted(set(w) - _WIND_KEYS)
-    if unknown:
-        raise err(f"wind.{unknown[0]}", f"unknown key (allowed: "
-                  f"{', '.join(sorted(_WIND_KEYS))})")
+    w = _table(raw["wind"], "wind", _WIND_KEYS, err)
     if w.get("initial") not in ("air", "ground"):
         raise err("wind.initial", "expected \"air\" (the scenario's init_u, init_v, "
                   "init_w are relative to the air) or \"ground\" (relative to NED, as "
@@ -579,13 +583,7 @@ def _wind(raw: dict, err) -> tuple[WindSpec, list[Dispersion]] | None:
 
 def _output(raw: dict, err) -> tuple[str | None, bool, float]:
     """[output]: dir, plots, track_period."""
-    ou = raw.get("output", {})
-    if not isinstance(ou, dict):
-        raise err("output", f"expected a table, got {_show(ou)}")
-    unknown = sorted(set(ou) - _OUTPUT_KEYS)
-    if unknown:
-        raise err(f"output.{unknown[0]}", f"unknown key (allowed: "
-                  f"{', '.join(sorted(_OUTPUT_KEYS))})")
+    ou = _table(raw.get("output", {}), "output", _OUTPUT_KEYS, err)
     out_dir = ou.get("dir")
     if out_dir is not None and (not isinstance(out_dir, str) or not out_dir):
         raise err("output.dir", f"expected a folder name, got {_show(out_dir)}")
