@@ -413,12 +413,16 @@ def test_capability_flags_are_deliberate(fmu):
 
     name, path = fmu
     cs = read_model_description(str(path)).coSimulation
-    # the host's interpreter is the execution tool (CPython >= 3.11 with numpy); FMI 2.0
-    # section 2.4: the external resources are documented
-    assert cs.needsExecutionTool is True
     with zipfile.ZipFile(path) as zf:
-        deps = zf.read("documentation/externalDependencies.html").decode()
-    assert "CPython &gt;= 3.11" in deps and "numpy" in deps
+        python = "resources/slavemodule.txt" in zf.namelist()
+        deps = (zf.read("documentation/externalDependencies.html").decode() if python
+                else "")
+    # a pythonfmu FMU: the host's interpreter is the execution tool (CPython >= 3.11 with
+    # numpy), its external resources documented (FMI 2.0 section 2.4); a native one needs
+    # nothing but the C library
+    assert cs.needsExecutionTool is python
+    if python:
+        assert "CPython &gt;= 3.11" in deps and "numpy" in deps
     assert cs.canBeInstantiatedOnlyOncePerProcess is False  # proven below
     if cs.canSerializeFMUstate:
         assert cs.canGetAndSetFMUstate

@@ -39,7 +39,7 @@ from typing import Any
 from mavigc.fmi.errors import FmuDefinitionError, InputError
 
 __all__ = ["CAUSALITIES", "TYPES", "Var", "Declaration", "Stepper", "SampleClock", "real",
-           "integer", "boolean", "string", "ParameterError", "check_finite_inputs",
+           "integer", "boolean", "string", "ParameterError", "check_finite_inputs", "held_output",
            "FileCache"]
 
 CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
@@ -363,6 +363,12 @@ def check_finite_inputs(declaration: Declaration, u: tuple, t: float) -> None:
                              f"t = {t:.4f} s")
 
 
+def held_output(t: float, x: Any, u: Any, params: Any) -> Any:
+    """`Stepper.output` of a sampled component whose state keeps the outputs it holds
+    since its last sample (`x.y`)."""
+    return x.y
+
+
 class SampleClock:
     """Sample instants k * period (k integer) of a discrete component, in seconds.
 
@@ -388,6 +394,14 @@ class SampleClock:
         lo = math.ceil(t / self.period - self.rel_tol)
         hi = math.ceil((t + dt) / self.period - self.rel_tol)
         return range(lo, hi)
+
+    def first(self, t0: float) -> int:
+        """The index of the first sample at or after the start time t0 >= 0 [s] (sample
+        indices count from t = 0)."""
+        if t0 < 0.0:
+            raise ParameterError(f"start time must be >= 0 s (sample indices count from "
+                                 f"t = 0), got {t0!r}")
+        return self.ticks(t0, self.period)[0]
 
     def ahead(self, t: float, dt: float, k: int) -> range:
         """`ticks(t, dt)` of a stateful sampler whose state is at sample `k`: a step that

@@ -135,13 +135,13 @@ class Scenario:
         return tuple((w.north, w.east) for w in parse_waypoints(text)) if text else ()
 
 
-@dataclass
 class _Context:
-    """What a component's section may read of the rest of the scenario (`Section`)."""
+    """What a component's section may read of the rest of the scenario (`Section`): the
+    top-level altitude reference h_ref [m] and the ground, stop.min_altitude [m]."""
 
-    h_ref: float  # [m] the top-level altitude reference
-    min_altitude: float  # [m] stop.min_altitude: the ground
-    files: list = field(default_factory=list)  # (parameter, key, what): resolved at the end
+    def __init__(self, h_ref: float, min_altitude: float):
+        self.h_ref, self.min_altitude = h_ref, min_altitude
+        self.files: list = []  # (role, parameter, key, what): resolved at the end
 
     def file(self, parameter: str, key: str, what: str) -> None:
         """Resolve parameter `parameter` (a path) relative to the scenario, once every key

@@ -43,6 +43,14 @@ def _unit(f) -> str:
     return f.metadata["unit"]
 
 
+def _check_finite(obj) -> None:
+    """Every field of the dataclass `obj` a finite number, else the error naming it."""
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise BaselineParamError(f"{f.name}: must be a finite number, got {v!r}")
+
+
 def _field(unit: str, doc: str):
     return field(metadata={"unit": unit, "doc": doc})
 
@@ -96,10 +104,7 @@ class BaselineParams:
     airspeed_min: float = _field("m/s", "the yaw damper's g/V uses at least this speed")
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise BaselineParamError(f"{f.name}: must be a finite number, got {v!r}")
+        _check_finite(self)
         positive = ("airspeed", "elevator_filter", "nav_constant", "reference_range",
                     "pn_airspeed", "l1_period", "l1_damping", "l1_min", "l1_capture",
                     "ground_speed_min", "phi_max", "airspeed_min")
@@ -161,10 +166,7 @@ class DesignSpec:
     thrust_max: float = _field("N", "thrust command limit, high")
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise BaselineParamError(f"{f.name}: must be a finite number, got {v!r}")
+        _check_finite(self)
 
 
 def packaged_path(name: str) -> Path:

@@ -33,7 +33,7 @@ from mavigc.components.environment.dryden import (
     stationary_covariance,
 )
 from mavigc.components.environment.interface import DECLARATION
-from mavigc.fmi.component import ParameterError, SampleClock, Stepper
+from mavigc.fmi.component import ParameterError, SampleClock, Stepper, held_output
 from mavigc.fmi.noise import MAX_SEED, CounterNormal, sin_cos
 
 __all__ = ["Config", "EnvState", "Gust", "STEPPER", "DOMAIN", "configure", "parse_gusts",
@@ -278,21 +278,10 @@ def _outputs(cfg: Config, k: int, x: tuple, h: float) -> tuple:
     return _Outputs(wn, we, wd, ug, vg, wg, pg, qg, rg)
 
 
-def _first_index(t0: float, cfg: Config) -> int:
-    if t0 < 0.0:
-        raise ParameterError(f"start time must be >= 0 s (sample indices count from t = 0), "
-                             f"got {t0!r}")
-    return cfg.clock.ticks(t0, cfg.clock.period)[0]
-
-
 def _initial(t0: float, u, cfg: Config) -> EnvState:
-    k = _first_index(t0, cfg)
+    k = cfg.clock.first(t0)
     x = _draw_state(cfg, k) if cfg.turbulent else ()
     return EnvState(k, x, _outputs(cfg, k, x, u.h))
-
-
-def _output(t: float, s: EnvState, u, cfg: Config) -> tuple:
-    return s.y
 
 
 def _step(t: float, dt: float, s: EnvState, u, cfg: Config):
@@ -321,5 +310,5 @@ def _restore(data: dict, cfg: Config) -> EnvState:
 
 
 STEPPER = Stepper(declaration=DECLARATION, configure=configure, initial=_initial,
-                  output=_output, step=_step, calculated=_calculated, save=_save,
+                  output=held_output, step=_step, calculated=_calculated, save=_save,
                   restore=_restore)

@@ -40,7 +40,7 @@ from typing import Any, NamedTuple
 from mavigc.components.plant.dynamics import ground_velocity
 from mavigc.components.sensors.interface import DECLARATION
 from mavigc.components.sensors.params import CHANNELS
-from mavigc.fmi.component import ParameterError, SampleClock, Stepper
+from mavigc.fmi.component import ParameterError, SampleClock, Stepper, held_output
 from mavigc.fmi.noise import MAX_SEED, CounterNormal, exp
 
 __all__ = ["Config", "SensState", "STEPPER", "DOMAIN", "configure", "GPS_STREAMS",
@@ -228,25 +228,14 @@ def _outputs(cfg: Config, s: SensState, u, zs) -> tuple:
 
 
 # ----------------------------------------------------------------------------- stepper
-def _first_index(t0: float, cfg: Config) -> int:
-    if t0 < 0.0:
-        raise ParameterError(f"start time must be >= 0 s (sample indices count from t = 0), "
-                             f"got {t0!r}")
-    return cfg.clock.ticks(t0, cfg.clock.period)[0]
-
-
 def _initial(t0: float, u, cfg: Config) -> SensState:
-    k = _first_index(t0, cfg)
+    k = cfg.clock.first(t0)
     j = k // cfg.m_gps
     gb = _gps_bias_initial(cfg, j)
     fix = _gps_fix(cfg, j, gb, u)
     s = SensState(k, _bias_initial(cfg, k), j, gb, (), fix, 1, (), True)
     zs = cfg.rng.row(cfg.streams, k) if cfg.streams else ()
     return s._replace(y=_outputs(cfg, s, u, zs))
-
-
-def _output(t: float, s: SensState, u, cfg: Config) -> tuple:
-    return s.y
 
 
 def _step(t: float, dt: float, s: SensState, u, cfg: Config):
@@ -297,5 +286,5 @@ def _restore(data: dict, cfg: Config) -> SensState:
 
 
 STEPPER = Stepper(declaration=DECLARATION, configure=configure, initial=_initial,
-                  output=_output, step=_step, calculated=_calculated, save=_save,
+                  output=held_output, step=_step, calculated=_calculated, save=_save,
                   restore=_restore)

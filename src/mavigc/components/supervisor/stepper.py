@@ -17,7 +17,7 @@ from typing import Any, NamedTuple
 from mavigc.components.supervisor.algorithm import SupervisorState, initial_state, output, update
 from mavigc.components.supervisor.interface import DECLARATION
 from mavigc.components.supervisor.params import SupervisorParams, parse_waypoints
-from mavigc.fmi.component import SampleClock, Stepper
+from mavigc.fmi.component import SampleClock, Stepper, held_output
 
 __all__ = ["Config", "Held", "STEPPER", "configure"]
 
@@ -53,10 +53,6 @@ def _initial(t0: float, u, cfg: Config) -> Held:
     return Held(state, output(t0, state, u, cfg.params))
 
 
-def _output(t: float, x: Held, u, cfg: Config):
-    return x.y
-
-
 def _step(t: float, dt: float, x: Held, u, cfg: Config):
     ticks = cfg.clock.ticks(t, dt)
     if len(ticks) == 0:
@@ -89,4 +85,4 @@ def _restore(data: dict, cfg: Config) -> Held:
 
 
 STEPPER = Stepper(declaration=DECLARATION, configure=configure, initial=_initial,
-                  output=_output, step=_step, save=_save, restore=_restore)
+                  output=held_output, step=_step, save=_save, restore=_restore)

@@ -120,6 +120,34 @@ def _start_text(v: Var) -> str:
     return str(value)
 
 
+def variable_attributes(f) -> dict[str, str]:
+    """name, valueReference, description, causality, variability (and initial) of the
+    `fmi_variables` entry `f` (FMI 2.0's ScalarVariable, FMI 3.0's typed element)."""
+    v = f.var
+    a = {"name": v.name, "valueReference": str(f.vr), "description": v.description,
+         "causality": v.causality, "variability": f.variability}
+    if f.initial is not None:
+        a["initial"] = f.initial
+    return a
+
+
+def type_attributes(v: Var) -> dict[str, str]:
+    """A Real's unit, min, max, nominal and displayUnit, an Integer's min and max."""
+    out: dict[str, str] = {}
+    if v.type == "Real":
+        out["unit"] = v.unit
+        for key, value in (("min", v.min), ("max", v.max), ("nominal", v.nominal)):
+            if value is not None:
+                out[key] = repr(float(value))
+        if v.display_unit:
+            out["displayUnit"] = v.display_unit
+    elif v.type == "Integer":
+        for key, value in (("min", v.min), ("max", v.max)):
+            if value is not None:
+                out[key] = str(int(value))
+    return out
+
+
 def add_units_logs_experiment(root: Element, decl, stop_time: float) -> None:
     """UnitDefinitions, LogCategories and DefaultExperiment of `decl` (FMI 2.0 and 3.0
     write them alike)."""
@@ -167,26 +195,9 @@ def model_description(decl: Declaration, *, guid: str, metadata: Mapping[str, st
     mv = SubElement(root, "ModelVariables")
     for f in fvars:
         v = f.var
-        a = {"name": v.name, "valueReference": str(f.vr), "description": v.description,
-             "causality": v.causality, "variability": f.variability}
-        if f.initial is not None:
-            a["initial"] = f.initial
-        sv = SubElement(mv, "ScalarVariable", a)
-        t: dict[str, str] = {}
-        if f.requires_start:
-            t["start"] = _start_text(v)
-        if v.type == "Real":
-            t["unit"] = v.unit
-            for key, value in (("min", v.min), ("max", v.max), ("nominal", v.nominal)):
-                if value is not None:
-                    t[key] = repr(float(value))
-            if v.display_unit:
-                t["displayUnit"] = v.display_unit
-        elif v.type == "Integer":
-            for key, value in (("min", v.min), ("max", v.max)):
-                if value is not None:
-                    t[key] = str(int(value))
-        SubElement(sv, v.type, t)
+        sv = SubElement(mv, "ScalarVariable", variable_attributes(f))
+        t = {"start": _start_text(v)} if f.requires_start else {}
+        SubElement(sv, v.type, {**t, **type_attributes(v)})
     ms = SubElement(root, "ModelStructure")
     outputs = [f.vr + 1 for f in fvars if f.var.causality == "output"]
     if outputs:

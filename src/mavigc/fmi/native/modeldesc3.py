@@ -23,7 +23,12 @@ from collections.abc import Mapping
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from mavigc.fmi.component import Declaration
-from mavigc.fmi.native.modeldesc import add_units_logs_experiment, fmi_variables
+from mavigc.fmi.native.modeldesc import (
+    add_units_logs_experiment,
+    fmi_variables,
+    type_attributes,
+    variable_attributes,
+)
 
 __all__ = ["FMI3_TYPES", "TIME_NAME", "build_description", "model_description3",
            "time_value_reference"]
@@ -77,21 +82,7 @@ def model_description3(decl: Declaration, *, token: str, metadata: Mapping[str, 
     mv = SubElement(root, "ModelVariables")
     for f in fvars:
         v = f.var
-        a = {"name": v.name, "valueReference": str(f.vr), "description": v.description,
-             "causality": v.causality, "variability": f.variability}
-        if f.initial is not None:
-            a["initial"] = f.initial
-        if v.type == "Real":
-            a["unit"] = v.unit
-            if v.display_unit:
-                a["displayUnit"] = v.display_unit
-            for key, value in (("min", v.min), ("max", v.max), ("nominal", v.nominal)):
-                if value is not None:
-                    a[key] = repr(float(value))
-        elif v.type == "Integer":
-            for key, value in (("min", v.min), ("max", v.max)):
-                if value is not None:
-                    a[key] = str(int(value))
+        a = {**variable_attributes(f), **type_attributes(v)}
         if f.requires_start and v.type != "String":
             a["start"] = _start_text(v)
         node = SubElement(mv, FMI3_TYPES[v.type], a)

@@ -1036,6 +1036,64 @@ static MavStatus mav_state_deserialize(MavInstance *m, const char *call,
     return MAV_OK;
 }
 
+/* Exit initialization, terminate and reset of an FMI API (2.0 or 3.0), one definition for
+   both (the call's name is logged and traced). */
+#define MAV_LIFECYCLE_API(RET, INST, EXIT, TERMINATE, RESET)                               \
+    RET EXIT(INST c) {                                                                     \
+        BEGIN(#EXIT, MAV_BIT(MAV_INITIALIZATION))                                          \
+        (void)st_;                                                                         \
+        mav_trace(m, #EXIT "()");                                                          \
+        return mav_exit_initialization(m, #EXIT);                                          \
+    }                                                                                      \
+    RET TERMINATE(INST c) {                                                                \
+        BEGIN(#TERMINATE, MAV_BIT(MAV_STEP))                                               \
+        mav_trace(m, #TERMINATE "()");                                                     \
+        m->state = MAV_TERMINATED;                                                         \
+        return st_;                                                                        \
+    }                                                                                      \
+    RET RESET(INST c) {                                                                    \
+        BEGIN(#RESET, ALL_BUT_FATAL)                                                       \
+        (void)st_;                                                                         \
+        mav_trace(m, #RESET "()");                                                         \
+        return mav_reset(m, #RESET);                                                       \
+    }
+
+/* The six FMU-state functions of an FMI API (2.0 or 3.0), one definition for both: the
+   same calls under each standard's names and types (the call's name is logged). */
+#define MAV_STATE_API(RET, INST, STATE, BYTE, GET, SET, FREE, SIZE, SER, DESER)            \
+    RET GET(INST c, STATE *FMUstate) {                                                     \
+        BEGIN(#GET, NOT_ERROR)                                                             \
+        (void)st_;                                                                         \
+        return mav_state_get(m, #GET, FMUstate);                                           \
+    }                                                                                      \
+    RET SET(INST c, STATE FMUstate) {                                                      \
+        BEGIN(#SET, ALL_BUT_FATAL)                                                         \
+        (void)st_;                                                                         \
+        return mav_state_set(m, #SET, FMUstate);                                           \
+    }                                                                                      \
+    RET FREE(INST c, STATE *FMUstate) {                                                    \
+        MavInstance *m = mav_of(c);                                                        \
+        if (!m) return MAV_ERR;                                                            \
+        return mav_state_free(m, #FREE, FMUstate);                                         \
+    }                                                                                      \
+    RET SIZE(INST c, STATE FMUstate, size_t *size) {                                       \
+        BEGIN(#SIZE, ALL_BUT_FATAL)                                                        \
+        (void)st_;                                                                         \
+        return mav_state_size(m, #SIZE, FMUstate, size);                                   \
+    }                                                                                      \
+    RET SER(INST c, STATE FMUstate, BYTE serializedState[], size_t size) {                 \
+        BEGIN(#SER, ALL_BUT_FATAL)                                                         \
+        (void)st_;                                                                         \
+        return mav_state_serialize(m, #SER, FMUstate, (unsigned char *)serializedState,    \
+                                   size, #SIZE);                                           \
+    }                                                                                      \
+    RET DESER(INST c, const BYTE serializedState[], size_t size, STATE *FMUstate) {        \
+        BEGIN(#DESER, ALL_BUT_FATAL)                                                       \
+        (void)st_;                                                                         \
+        return mav_state_deserialize(m, #DESER, (const unsigned char *)serializedState,    \
+                                     size, FMUstate);                                      \
+    }
+
 #ifndef MAV_FMI3
 /* ================================================================== the FMI 2.0 API */
 /* ------------------------------------------------------------------ FMI: common */
@@ -1131,26 +1189,8 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     return st_;
 }
 
-FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    BEGIN("fmi2ExitInitializationMode", MAV_BIT(MAV_INITIALIZATION))
-    (void)st_;
-    mav_trace(m, "fmi2ExitInitializationMode()");
-    return mav_exit_initialization(m, "fmi2ExitInitializationMode");
-}
-
-FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
-    BEGIN("fmi2Terminate", MAV_BIT(MAV_STEP))
-    mav_trace(m, "fmi2Terminate()");
-    m->state = MAV_TERMINATED;
-    return st_;
-}
-
-FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
-    BEGIN("fmi2Reset", ALL_BUT_FATAL)
-    (void)st_;
-    mav_trace(m, "fmi2Reset()");
-    return mav_reset(m, "fmi2Reset");
-}
+MAV_LIFECYCLE_API(FMI2_Export fmi2Status, fmi2Component, fmi2ExitInitializationMode,
+                  fmi2Terminate, fmi2Reset)
 
 /* ------------------------------------------------------------------ get / set */
 #define GETTER(FN, CTYPE, TYPE, STORE, CONV)                                                 \
@@ -1282,46 +1322,7 @@ STATUS_GETTER(fmi2GetBooleanStatus, fmi2Boolean, s == fmi2Terminated,
 STATUS_GETTER(fmi2GetStringStatus, fmi2String, 0, NULL, "no string status")
 
 /* ------------------------------------------------------------------ FMU state */
-FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    BEGIN("fmi2GetFMUstate", NOT_ERROR)
-    (void)st_;
-    return mav_state_get(m, "fmi2GetFMUstate", FMUstate);
-}
-
-FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    BEGIN("fmi2SetFMUstate", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_set(m, "fmi2SetFMUstate", FMUstate);
-}
-
-FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    MavInstance *m = mav_of(c);
-    if (!m) return fmi2Error;
-    return mav_state_free(m, "fmi2FreeFMUstate", FMUstate);
-}
-
-FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate,
-                                                  size_t *size) {
-    BEGIN("fmi2SerializedFMUstateSize", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_size(m, "fmi2SerializedFMUstateSize", FMUstate, size);
-}
-
-FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
-                                             fmi2Byte serializedState[], size_t size) {
-    BEGIN("fmi2SerializeFMUstate", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_serialize(m, "fmi2SerializeFMUstate", FMUstate,
-                               (unsigned char *)serializedState, size,
-                               "fmi2SerializedFMUstateSize");
-}
-
-FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c,
-                                               const fmi2Byte serializedState[], size_t size,
-                                               fmi2FMUstate *FMUstate) {
-    BEGIN("fmi2DeSerializeFMUstate", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_deserialize(m, "fmi2DeSerializeFMUstate",
-                                 (const unsigned char *)serializedState, size, FMUstate);
-}
+MAV_STATE_API(FMI2_Export fmi2Status, fmi2Component, fmi2FMUstate, fmi2Byte,
+              fmi2GetFMUstate, fmi2SetFMUstate, fmi2FreeFMUstate, fmi2SerializedFMUstateSize,
+              fmi2SerializeFMUstate, fmi2DeSerializeFMUstate)
 #endif /* !MAV_FMI3: the FMI 2.0 API */

@@ -247,26 +247,8 @@ FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean t
     return st_;
 }
 
-FMI3_Export fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
-    BEGIN("fmi3ExitInitializationMode", MAV_BIT(MAV_INITIALIZATION))
-    (void)st_;
-    mav_trace(m, "fmi3ExitInitializationMode()");
-    return mav_exit_initialization(m, "fmi3ExitInitializationMode");
-}
-
-FMI3_Export fmi3Status fmi3Terminate(fmi3Instance c) {
-    BEGIN("fmi3Terminate", MAV_BIT(MAV_STEP))
-    mav_trace(m, "fmi3Terminate()");
-    m->state = MAV_TERMINATED;
-    return st_;
-}
-
-FMI3_Export fmi3Status fmi3Reset(fmi3Instance c) {
-    BEGIN("fmi3Reset", ALL_BUT_FATAL)
-    (void)st_;
-    mav_trace(m, "fmi3Reset()");
-    return mav_reset(m, "fmi3Reset");
-}
+MAV_LIFECYCLE_API(FMI3_Export fmi3Status, fmi3Instance, fmi3ExitInitializationMode,
+                  fmi3Terminate, fmi3Reset)
 
 /* a function of a feature this FMU does not have: fmi3Error with the reason */
 #define NOT_HERE(FN, WHY)                                                                  \
@@ -577,45 +559,6 @@ FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance c,
 #endif
 
 /* ------------------------------------------------------------------ FMU state */
-FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *FMUState) {
-    BEGIN("fmi3GetFMUState", NOT_ERROR)
-    (void)st_;
-    return mav_state_get(m, "fmi3GetFMUState", FMUState);
-}
-
-FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState FMUState) {
-    BEGIN("fmi3SetFMUState", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_set(m, "fmi3SetFMUState", FMUState);
-}
-
-FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *FMUState) {
-    MavInstance *m = mav_of(c);
-    if (!m) return fmi3Error;
-    return mav_state_free(m, "fmi3FreeFMUState", FMUState);
-}
-
-FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState FMUState,
-                                                  size_t *size) {
-    BEGIN("fmi3SerializedFMUStateSize", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_size(m, "fmi3SerializedFMUStateSize", FMUState, size);
-}
-
-FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState FMUState,
-                                             fmi3Byte serializedState[], size_t size) {
-    BEGIN("fmi3SerializeFMUState", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_serialize(m, "fmi3SerializeFMUState", FMUState,
-                               (unsigned char *)serializedState, size,
-                               "fmi3SerializedFMUStateSize");
-}
-
-FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance c,
-                                               const fmi3Byte serializedState[], size_t size,
-                                               fmi3FMUState *FMUState) {
-    BEGIN("fmi3DeserializeFMUState", ALL_BUT_FATAL)
-    (void)st_;
-    return mav_state_deserialize(m, "fmi3DeserializeFMUState",
-                                 (const unsigned char *)serializedState, size, FMUState);
-}
+MAV_STATE_API(FMI3_Export fmi3Status, fmi3Instance, fmi3FMUState, fmi3Byte,
+              fmi3GetFMUState, fmi3SetFMUState, fmi3FreeFMUState, fmi3SerializedFMUStateSize,
+              fmi3SerializeFMUState, fmi3DeserializeFMUState)
