@@ -1,7 +1,13 @@
 """The conventional separated guidance and control baseline, described once for the registry."""
 
-from mavigc.fmi.unit import ComponentUnit
+from mavigc.fmi.unit import ComponentUnit, NativeBuild
 
 COMPONENT = ComponentUnit(
     name="baseline", role="controller", package=__package__, slave="BaselineControllerSlave",
+    native=NativeBuild(
+        "c/baseline_model.c", generate=f"{__package__}.native:sources",
+        notes=("The law parameters are the packaged baseline.toml, compiled in; param_file "
+               "other than '' is refused at fmi2ExitInitializationMode (use the pythonfmu "
+               "BaselineController for another parameter file). guidance is 'pn' or "
+               "'l1', as in the pythonfmu build.",)),
 )
