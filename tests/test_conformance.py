@@ -27,12 +27,14 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / "src"
-NAMES = ("MavPlant", "WaypointSupervisor", "IgcController", "MavEnvironment", "MavSensors")
+NAMES = ("MavPlant", "WaypointSupervisor", "IgcController", "MavEnvironment", "MavSensors",
+         "BaselineController")
 SLAVE_MODULE = {"MavPlant": SRC / "mavigc" / "components" / "plant" / "fmu.py",
                 "WaypointSupervisor": SRC / "mavigc" / "components" / "supervisor" / "fmu.py",
                 "IgcController": SRC / "mavigc" / "components" / "igc" / "fmu.py",
                 "MavEnvironment": SRC / "mavigc" / "components" / "environment" / "fmu.py",
-                "MavSensors": SRC / "mavigc" / "components" / "sensors" / "fmu.py"}
+                "MavSensors": SRC / "mavigc" / "components" / "sensors" / "fmu.py",
+                "BaselineController": SRC / "mavigc" / "components" / "baseline" / "fmu.py"}
 STEP = 0.02  # [s] docs/develop.md: every FMU runs at 0.02 s
 
 # Inputs as offset + slope*t + amp*sin(omega*t) (Integer: rounded, Boolean: > 0.5);
@@ -58,6 +60,18 @@ DRIVES = {
                       "miss_distance": [5.0, -1.0, 0.0, 0.0],
                       "mode": [0.5, 0.0, 0.6, 3.0], "phi_ref": [0.17, 0.0, 0.0, 0.0],
                       "h_ref": [20.0, 0.0, 0.0, 0.0]},
+    # the baseline (PN by default): a perturbed trim, a mode switch, the airspeed, the
+    # range falling through r0, an altitude step, the L1 geometry and GPS velocity moving
+    "BaselineController": {"q": [0.0, 0.0, 0.05, 3.0], "theta": [0.2304, 0.0, 0.02, 2.0],
+                           "h": [20.0, 0.0, 0.5, 0.5], "r": [0.0, 0.0, 0.05, 1.5],
+                           "phi": [-0.037, 0.0, 0.05, 1.0], "airspeed": [8.0, 0.0, 0.3, 0.8],
+                           "gps_v_north": [8.0, 0.0, 0.5, 0.3],
+                           "gps_v_east": [0.0, 0.0, 2.0, 0.4],
+                           "miss_distance": [5.0, -1.0, 0.0, 0.0],
+                           "range": [150.0, -14.0, 5.0, 1.3], "mode": [0.5, 0.0, 0.6, 3.0],
+                           "phi_ref": [0.17, 0.0, 0.0, 0.0], "h_ref": [20.0, 0.0, 3.0, 0.2],
+                           "cross_track": [5.0, 0.0, 10.0, 0.2],
+                           "track_angle_error": [0.3, 0.0, 0.5, 0.4]},
 }
 # A bad start value per FMU and what its logged message must name.
 BAD_START = {
@@ -66,6 +80,8 @@ BAD_START = {
     "IgcController": ({"gain_file": "/nonexistent/mav-igc/gains.json"}, ["nonexistent"]),
     "MavEnvironment": ({"gusts": "1,2"}, ["gusts"]),
     "MavSensors": ({"gps_period": -1.0}, ["gps_period"]),
+    "BaselineController": ({"param_file": "/nonexistent/mav-igc/baseline.toml"},
+                           ["nonexistent"]),
 }
 # Start values every instance gets, so that the drive moves the outputs: the environment in
 # light turbulence (W20 = 7.7 m/s) with a wind shear the altitude drive acts through

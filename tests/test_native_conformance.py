@@ -77,10 +77,13 @@ def test_native_and_pythonfmu_builds_share_a_process(fmu, built_fmus):
 _INIT_INPUTS = {
     "MavPlant": {"thrust_cmd": 0.6, "wind_north": 2.0, "wind_east": -1.0},
     "IgcController": {"h": 23.0, "mode": 1, "range": 12.0, "airspeed": 9.0},
+    "BaselineController": {"h": 23.0, "mode": 1, "range": 12.0, "airspeed": 9.0,
+                           "cross_track": 4.0},
     "WaypointSupervisor": {"gps_north": 30.0, "gps_east": 12.0, "psi": 0.4,
                            "gps_v_north": 7.0, "gps_v_east": 3.0},
 }
 _INIT_PARAMETER = {"MavPlant": ("init_h", 31.0), "IgcController": ("transfer_time", 0.5),
+                   "BaselineController": ("guidance", "l1"),
                    "WaypointSupervisor": ("waypoints", "40,10,33;90,0")}
 
 
@@ -111,8 +114,8 @@ def test_outputs_in_initialization_mode_follow_the_inputs_set(fmu, built_fmus):
 
     got, ref = reads(path), reads(built_fmus(name))
     tc.assert_rows_equal(ref, got, f"{name}: outputs read in initialization mode")
-    if name == "IgcController":
-        assert got[1] == got[2] == got[3]  # no input reaches them
+    if name in ("IgcController", "BaselineController"):
+        assert got[1] == got[2] == got[3]  # no input reaches them (the trim is held)
     else:
         assert got[1] != got[0] and got[3] != got[1], name  # they followed the inputs
     assert got[4] == got[3]  # exit: the same values, parameters final

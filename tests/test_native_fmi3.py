@@ -46,14 +46,14 @@ def _md(path: Path) -> ET.Element:
 
 
 # ------------------------------------------------------------------ the description
-@pytest.mark.parametrize("name", list(ROLES.values()))
+@pytest.mark.parametrize("name", list(DECLS))
 def test_fmpy_validate_accepts_the_fmi3_build(name):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(native3_fmu(name))) == []
 
 
-@pytest.mark.parametrize("name", list(ROLES.values()))
+@pytest.mark.parametrize("name", list(DECLS))
 def test_fmi3_description_says_what_the_fmi2_one_says(name):
     """Names, value references, causality, variability, initial, units, starts, ranges:
     the FMI 2.0 build's, in FMI 3.0's types; `time` (independent) after them."""
@@ -84,7 +84,7 @@ def test_fmi3_description_says_what_the_fmi2_one_says(name):
     assert [f.get("name") for f in build.iter("SourceFile")] == [f"{name}_fmu.c"]
 
 
-@pytest.mark.parametrize("name", list(ROLES.values()))
+@pytest.mark.parametrize("name", list(DECLS))
 def test_fmpy_simulates_each_fmi3_fmu_alone(name):
     """fmpy's own FMI 3.0 loop (FMU3Slave, simulate_fmu with its defaults: the output
     interval is fixedInternalStepSize or the DefaultExperiment step), each FMU alone."""

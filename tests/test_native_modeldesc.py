@@ -22,8 +22,7 @@ from native_support import native_fmu
 
 pytestmark = pytest.mark.integration
 
-DECLS = {u.model_name: u.declaration_ref.partition(":")[0]
-         for u in components().values() if u.role != "controller" or u.name == "igc"}
+DECLS = {u.model_name: u.declaration_ref.partition(":")[0] for u in components().values()}
 SLAVES = {name: SPECS[name].slave for name in DECLS}
 
 
