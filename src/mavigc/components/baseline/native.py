@@ -153,7 +153,7 @@ def generated_c() -> str:
     out += [f"#define BL_IN_{s.name} {int(s)}  /* {d.inputs[int(s)]} */" for s in law.LawInput]
     out.append(f"#define BL_NS {len(law.LawState)}  /* baseline.law.LawState */")
     out += [f"#define BL_S_{s.name} {int(s)}" for s in law.LawState]
-    out += [f"#define BL_PERIOD ({c_double(SAMPLE_PERIOD)})  /* s, baseline.params.SAMPLE_PERIOD */",
+    out += [f"#define BL_PERIOD ({c_double(SAMPLE_PERIOD)})  /* s, params.SAMPLE_PERIOD */",
             f"#define BL_CLOCK_RTOL ({c_double(SampleClock(SAMPLE_PERIOD).rel_tol)})",
             f"#define BL_G0 ({c_double(G0)})  /* m/s^2, baseline.params.G0 */",
             f"#define BL_PI ({c_double(math.pi)})  /* math.pi */",
@@ -175,7 +175,7 @@ def generated_c() -> str:
             f"#define BL_ALPHA ({c_double(derived['alpha'])})  /* 1 - exp(-elevator_filter dt) */",
             f"#define BL_K_L1 ({c_double(derived['k_l1'])})  /* 4 l1_damping^2 */",
             f"#define BL_SIN_CAPTURE ({c_double(derived['sin_capture'])})  /* sin(l1_capture) */",
-            f"#define BL_PN_GAIN ({c_double(derived['pn_gain'])})  /* nav_constant pn_airspeed^2 */",
+            f"#define BL_PN_GAIN ({c_double(derived['pn_gain'])})  /* N pn_airspeed^2 */",
             f"#define BL_DT ({c_double(derived['dt'])})  /* Law.dt */",
             "/* baseline.law.initial(law): the state before the first sample */",
             f"static const double BL_X0[BL_NS] = {{{', '.join(_c_value(v) for v in x0)}}};",
