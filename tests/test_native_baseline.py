@@ -534,3 +534,23 @@ def test_the_fmi3_baseline_flies_the_fmi2_flight(built_fmus):
     b = run_mission(path, dict(fmus, controller=native3_fmu(NAME)), **over)
     assert a.status == b.status == "complete" and a.reason == b.reason
     assert max_difference(a, b) == 0.0
+
+
+def test_the_built_fmu_carries_the_pythonfmus_description_but_the_intended(bl, built_fmus):
+    """The native FMU's modelDescription against the pythonfmu build's: only
+    native.modeldesc.INTENDED_DIFFERENCES (GUID, tool, SourceFiles, ...), the variables,
+    value references, units and starts the same."""
+    from mavigc.components.baseline.interface import DECLARATION
+    from mavigc.fmi.native.modeldesc import INTENDED_DIFFERENCES
+    from test_native_modeldesc import _differences, _xml_of_fmu
+
+    nat = _xml_of_fmu(bl)
+    diff = _differences(_xml_of_fmu(built_fmus(NAME)), nat, DECLARATION)
+    assert "unexpected" not in diff, diff["unexpected"]
+    assert {"guid", "SourceFiles", "LogCategories", "needsExecutionTool"} <= set(diff) <= \
+        set(INTENDED_DIFFERENCES)
+    # the start of theta (the trim pitch) is a double that the pythonfmu build's %.16g
+    # does not round-trip; the native build writes it exactly (as the supervisor's R_min)
+    moved = sorted(s.split(" =")[0] for s in diff["start"] if "pythonfmu" in s)
+    assert moved == ["theta"], diff["start"]
+    assert "Native C: needs no Python" in nat.get("description")
