@@ -213,6 +213,8 @@ _MODEL_PATHS = {
                            "gps_v_north=7.5", "gps_v_east=2.5", "psi=0.6",
                            "waypoints=30,1;60,10,21;60,50;20,45,19;0,0",
                            "rollhold_extend=0", "rollhold_extend=1"],
+    "BaselineController": ["guidance=l1", "h_ref=26", "cross_track=6", "range=120",
+                           "gps_v_east=2.5", "guidance=pn", "mode=1", "guidance=l1"],
 }
 
 
