@@ -4,6 +4,7 @@ from mavigc.fmi.unit import ComponentUnit, NativeBuild
 
 COMPONENT = ComponentUnit(
     name="baseline", role="controller", package=__package__, slave="BaselineControllerSlave",
+    margins=f"{__package__}.report:component_margins",
     native=NativeBuild(
         "c/baseline_model.c", generate=f"{__package__}.native:sources",
         notes=("The law parameters are the packaged baseline.toml, compiled in; param_file "

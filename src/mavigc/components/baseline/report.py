@@ -3,10 +3,10 @@
     python -m baseline.report [--param-file FILE] [--json]
 
 The loop is the one the law flies, linearised (`baseline.linear`): broken at the plant
-input (the three commands), `controller.margins.loop_margins` gives the balanced disk
+input (the three commands), `igc.margins.loop_margins` gives the balanced disk
 margins loop-at-a-time at each actuator and all channels at once (D-scaled mu bound) and
 the delay margin in samples, exactly as `mav-igc modes --closed-loop --margins` does for
-the IGC; `controller.modes.mode_summary` names the closed-loop modes by participation.
+the IGC; `igc.modes.mode_summary` names the closed-loop modes by participation.
 Points: level flight at the law's airspeed with the guidance open (the bank command
 held), with L1 on a straight leg, with PN at r0; the IGC's design point (8 m/s, 0.8 rad/s,
 1 m/s climb) with the guidance open and with PN at r0. Extra samples of delay (0, 1, 2):
@@ -70,7 +70,7 @@ def loop_report(p: BaselineParams, guidance: str, turn_rate: float = 0.0,
 def pole_table(Acl: np.ndarray, dt: float = SAMPLE_PERIOD) -> list[dict]:
     """Every closed-loop pole (continuous equivalent ln(z)/dt; one of each conjugate
     pair), slowest first, with wn [rad/s], zeta and its three most participating states
-    (controller.modes.participation)."""
+    (igc.modes.participation)."""
     from mavigc.components.igc.modes import continuous_poles, participation
 
     ev, P = participation(Acl)
@@ -142,3 +142,18 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def component_margins(parameters: dict) -> dict:
+    """The law the FMU parameters fly (guidance, param_file), in level flight and at the
+    IGC's design point (0.8 rad/s turn, 1 m/s climb): the disk margins at the plant input
+    and the delay margin [samples] (the registry's `margins` hook: `mav-igc compare`)."""
+    p = load_params(parameters.get("param_file") or None)
+    guidance = parameters.get("guidance", "pn")
+    out = {}
+    for name, tr, cr in (("level", 0.0, 0.0), ("design", 0.8, 1.0)):
+        r = loop_report(p, guidance, tr, cr)
+        out[name] = {**{ch: {k: r["margins"][ch][k] for k in ("gain_db", "phase_deg")}
+                        for ch in ("elevator", "rudder", "thrust", "all")},
+                     "delay_samples": r["delay_samples"]}
+    return out
