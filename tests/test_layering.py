@@ -161,3 +161,21 @@ def test_a_cycle_would_be_found(monkeypatch):
     monkeypatch.setitem(globals(), "GRAPH", edges)
     with pytest.raises(AssertionError, match="mavigc.fmi.base <-> mavigc.fmi.slave"):
         test_no_import_cycles()
+
+
+@pytest.mark.slow
+def test_the_distribution_installs_one_top_level_package(tmp_path):
+    """`pip install .` installs exactly one package of ours: the wheel pip builds holds
+    `mavigc/` and its dist-info, nothing else at the top (no `plant`, `controller`, ...)."""
+    import subprocess
+    import sys
+    import zipfile
+
+    root = SRC.parent
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(root), "--no-deps", "-q",
+                    "-w", str(tmp_path)], check=True, capture_output=True)
+    (wheel,) = tmp_path.glob("mav_igc-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        tops = {n.split("/")[0] for n in z.namelist()}
+        assert "mavigc/components/plant/c/plant_model.c" in z.namelist()
+    assert {t for t in tops if not t.endswith(".dist-info")} == {"mavigc"}, tops

@@ -194,7 +194,7 @@ def test_leg_geometry_on_lines_of_known_geometry():
     distance from the leg's line and the course relative to its bearing, by hand on a
     north leg, an east leg and a 45 deg leg (a point right of the leg is > 0, a velocity
     pointing right of it is > 0)."""
-    from supervisor.algorithm import leg_geometry
+    from mavigc.components.supervisor.algorithm import leg_geometry
 
     north_leg = Waypoint(100.0, 0.0)
     assert leg_geometry(30.0, 4.0, 0.0, 0.0, 0.0, north_leg) == (4.0, 0.0)
