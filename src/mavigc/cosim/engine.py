@@ -1,46 +1,24 @@
 """The FMI executor: runs a `System` on fmpy's low-level FMI 2.0 and 3.0 APIs.
 
-Lifecycle (per component, in `System.components` order)::
-
-    extract -> FMU2Slave / FMU3Slave (by the FMU's fmiVersion) -> instantiate (own logger)
-    -> setupExperiment(0, duration) (FMI 2.0) -> start values allowed when instantiated
-    -> enterInitializationMode (FMI 3.0: startTime 0, stopTime duration)
-    -> start values allowed in initialization mode
-    -> outputs -> inputs passes (all connections), one per component
-    -> exitInitializationMode -> read every output (the initial outputs, row 0)
-
-One pass per component (`cosim.system.init_passes`): an FMU's initial outputs may follow
-the inputs set in initialization mode (ours recompute them: a sensors FMU's first fix is
-the plant's initial state), so the initial values travel a chain of every component. A
-system with an algebraic loop at t = 0 would need a fixed-point test; this engine does the
-fixed number of passes only, as the in-process loop does.
+Lifecycle per component (in `System.components` order): extract, FMU2Slave or FMU3Slave
+(by the FMU's fmiVersion), instantiate with its own logger, setupExperiment (FMI 2.0),
+start values, enterInitializationMode, start values allowed there, one outputs -> inputs
+pass per component (`cosim.system.init_passes`: an initial value travels the whole chain),
+exitInitializationMode, read every output (row 0).
 
 Loop, for tick k = 0 .. n-1 (t_k = k * tick from integers), over the components due at k
-(`k % period == 0`), in `order`::
+in `order`: Gauss-Seidel sets each one's inputs from the latest outputs, steps it and gets
+its outputs; Jacobi sets every one's inputs, steps each, then gets every one's outputs;
+then row k+1 is recorded and the stop conditions are evaluated. Set and get go through
+ctypes views of shared numpy buffers, one call per component and type; FMI 2.0 and 3.0
+components mix (cosim.system.FMI3_TYPE_NAMES).
 
-    gauss-seidel: for each: set its inputs from the latest outputs, doStep, get its outputs
-    jacobi:       set every one's inputs, then doStep each, then get every one's outputs
-    record row k+1 (time t_{k+1}); evaluate the stop conditions
-
-Set and get go through ctypes arrays that are views of two shared numpy buffers (Real;
-Integer and Boolean), one call per component and type, value references resolved once.
-FMI 2.0 and 3.0 components mix in one system: an FMI 3.0 component's Float64, Int32 and
-Boolean variables are the system's Real, Integer and Boolean (cosim.system
-FMI3_TYPE_NAMES); its calls take nValues (= nvr, scalars) and its Booleans are C bools,
-copied to and from the shared int buffer; fmi3DoStep's terminateSimulation = true ends
-the run (status "failed", the reason says so).
-
-Status handling: OK continues; Warning is logged and continues (FMI 2.0: "the
-computation can continue") unless ``stop_on_warning``; Discard, Error and Fatal stop
-the run with status "failed", the component, the time and the FMU's last logged
-messages in the reason. The rows computed so far are returned. Cleanup (terminate,
-freeInstance, remove the unzip folder) runs on every exit path; after Error only
-freeInstance is called, after Fatal nothing (FMI 2.0, 2.1.3).
-
-Interrupts: inside `cosim.interrupt.deferred()` a SIGINT or SIGTERM ends the run before
-the next tick (one check of `PENDING` per tick) with status "interrupted"; outside it a
-KeyboardInterrupt (or `Interrupted`) that reaches the engine does the same. Either way
-the cleanup above runs and the rows so far are returned.
+Status: OK continues; Warning is logged and continues unless ``stop_on_warning``; Discard,
+Error and Fatal stop the run with status "failed" naming the component, the time and the
+FMU's last messages; the rows so far are returned. Cleanup (terminate, freeInstance, the
+unzip folder) runs on every exit path (after Error only freeInstance, after Fatal
+nothing). A SIGINT/SIGTERM inside `cosim.interrupt.deferred()` ends the run before the
+next tick with status "interrupted". Details: src/mavigc/cosim/README.md.
 """
 
 from __future__ import annotations

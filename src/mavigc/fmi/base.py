@@ -1,44 +1,24 @@
 """`MavFmuBase`: the project base class of every mav-igc FMU (pythonfmu 0.7.0, FMI 2.0 CS).
 
-What it adds over `pythonfmu.Fmi2Slave` (see `src/mavigc/fmi/README.md` for the why):
+What it adds over `pythonfmu.Fmi2Slave` (the why: src/mavigc/fmi/README.md):
 
-* `add_real/add_integer/add_boolean/add_string` register a variable bound to an
-  instance attribute of the same name, with FMI-legal causality/variability/initial
-  defaults; every Real must carry a unit from `UNITS` (checked at construction), and
-  may carry `min`, `max` and a `display_unit` from `DISPLAY_UNITS`.
-* `to_xml()` writes what `fmpy validate` needs: `<UnitDefinitions>` (with
-  `<DisplayUnit>`s), `unit=` on each Real, `ModelStructure/Outputs` with
-  `dependencies=""` (no direct feedthrough), `ModelStructure/InitialUnknowns`, discrete
-  Integer/Boolean outputs, descriptions, truthful `<CoSimulation>` capability flags, a
-  `DefaultExperiment` with start, stop and step, and the metadata `mavigc.fmi.build` hands
-  in (author, version, license, copyright, generationTool, host requirements).
-* The FMI 2.0 co-simulation state machine and the causality/variability rules, for
-  every subclass: a call the standard forbids is refused with a log message naming the
-  call, the variable and the rule (see "Guards" below and docs/interop.md).
-* Hooks instead of the raw FMI callbacks: a subclass implements `step(t, dt)` and
-  optionally `setup(t0)`, `enter_initialization()`, `exit_initialization()`,
-  `finish()`, `snapshot()` and `restore(state)`. Exceptions raised in a hook are
-  sent, with type, message and a short traceback, through the FMI logger before the
-  call reports failure (`do_step` -> fmi2Discard; the others -> fmi2Fatal).
-* `_get_fmu_state/_set_fmu_state` save and restore *all* state: registered
-  variables, whatever `snapshot()` returns (JSON-serialisable, deep-copied) and the
-  state-machine state (mode, expected next communication point, fixed step).
-* `SampleClock` (defined in `mavigc.fmi.component`) is re-exported here for old FMU scripts.
+* `add_real/add_integer/add_boolean/add_string`: variables bound to attributes of the same
+  name with FMI-legal defaults; every Real has a unit of `UNITS`, optionally min, max,
+  nominal and a display unit;
+* `to_xml()`: what `fmpy validate` needs (UnitDefinitions, units, ModelStructure with
+  Outputs and InitialUnknowns, truthful CoSimulation flags, DefaultExperiment) and the
+  metadata `mavigc.fmi.build` hands in;
+* the FMI 2.0 co-simulation state machine and the causality/variability rules: a call the
+  standard forbids is refused with a log message naming the call, the variable and the
+  rule (fmi2Discard for fmi2DoStep, fmi2Fatal otherwise: the only statuses pythonfmu
+  0.7.0 lets Python return; the instance is kept alive so later calls never crash);
+* hooks instead of the raw callbacks (`step`, `setup`, `enter_initialization`,
+  `exit_initialization`, `finish`, `snapshot`, `restore`); an exception in a hook reaches
+  the host's logger with its type, message and a short traceback;
+* full FMU state: variables, `snapshot()` and the state machine.
 
-Guards and the statuses pythonfmu 0.7.0 lets Python return (measured, docs/interop.md):
-its C++ wrapper turns a falsy `do_step` result into fmi2Discard and *any* Python
-exception into fmi2Fatal; no Python return value becomes fmi2Error. So a refused
-fmi2DoStep returns fmi2Discard (nothing computed, state unchanged) and every other
-refused call raises (fmi2Fatal). The wrapper then releases its references to the
-instance, its class and its log queue but keeps using the pointers (a later call or
-fmi2FreeInstance crashed the process, exit 139, measured); `_fatal` keeps those three
-objects alive (`_PINNED`), so a host that calls on after fmi2Fatal gets fmi2Fatal
-again, never a crash. Messages are logged with status fmi2Error, category
-`logStatusError`, and reach the host only when it instantiated with loggingOn.
-
-This module is vendored into every FMU under a per-FMU package name (see
-`mavigc.fmi.build`), so it may only import the standard library, pythonfmu and
-`mavigc.fmi.*` (absolute, `from mavigc.fmi.x import y`).
+Vendored into every FMU under a per-FMU package name (`mavigc.fmi.build`): it imports
+only the standard library, pythonfmu and `mavigc.fmi.*`.
 """
 
 from __future__ import annotations
