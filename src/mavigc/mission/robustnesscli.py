@@ -110,10 +110,14 @@ def table(flights, schemes, perturbations) -> str:
     lo, hi = wilson(k, n)
     skipped = Counter(f.mission for f in flights if f.ok and "infeasible" in f.waypoints)
     by = ", ".join(f"{m} {c}" for m, c in sorted(skipped.items()))
+    whole = k - sum(skipped.values())
+    wlo, whi = wilson(whole, n)
     lines += ["", f"complete: {k} of {n} = {100 * k / max(n, 1):.1f} % (Wilson 95 %: "
-              f"{100 * (lo or 0):.1f}-{100 * (hi or 0):.1f} %); of them "
-              f"{sum(skipped.values())} declared a waypoint infeasible (Algorithm I's skip, "
-              f"eq. rcons4)" + (f": {by}" if by else "")]
+              f"{100 * (lo or 0):.1f}-{100 * (hi or 0):.1f} %); complete with every waypoint "
+              f"reached: {whole} of {n} = {100 * whole / max(n, 1):.1f} % (Wilson 95 %: "
+              f"{100 * (wlo or 0):.1f}-{100 * (whi or 0):.1f} %); the other "
+              f"{sum(skipped.values())} complete flights skipped a waypoint as infeasible "
+              f"(Algorithm I, eq. rcons4)" + (f": {by}" if by else "")]
     return "\n".join(lines)
 
 

@@ -31,9 +31,18 @@ from mavigc.mission.stats import percentiles, wilson
 
 __all__ = ["write_report", "table_columns"]
 
-def _rate(rows) -> dict[str, Any]:
+def _complete(r: dict) -> bool:
+    return r["status"] == "complete"
+
+
+def _all_reached(r: dict) -> bool:
+    """Complete with no waypoint skipped as infeasible."""
+    return r["status"] == "complete" and not r.get("n_infeasible")
+
+
+def _rate(rows, ok=_complete) -> dict[str, Any]:
     n = len(rows)
-    k = sum(1 for r in rows if r["status"] == "complete")
+    k = sum(1 for r in rows if ok(r))
     lo, hi = wilson(k, n)
     return {"runs": n, "complete": k, "rate": (k / n) if n else None, "ci95": [lo, hi]}
 
@@ -123,6 +132,8 @@ def summarize_rows(campaign: Campaign, rows: list[dict]) -> dict[str, Any]:
         "status_counts": {s: counts.get(s, 0) for s in
                           ("complete", "incomplete", "failed", "error", "crashed", "timeout")},
         "success": {**_rate(rows), "method": "Wilson score interval, 95 %"},
+        "all_reached": {**_rate(rows, _all_reached),
+                        "what": "complete with every waypoint reached (none skipped)"},
         "success_by": by,
         "metrics": metrics,
         "time_to_complete_s": percentiles(r["time_to_complete_s"] for r in rows),
@@ -150,7 +161,9 @@ def summary_md(s: dict[str, Any], plots: list[str]) -> str:
              "",
              f"**Success (complete): {ok['complete']} / {ok['runs']} = "
              f"{_pct(ok['rate'], 100, 1)} %** (95 % Wilson interval {_pct(lo, 100, 1)}-"
-             f"{_pct(hi, 100, 1)} %).", "",
+             f"{_pct(hi, 100, 1)} %); **complete with every waypoint reached: "
+             f"{s['all_reached']['complete']} / {s['all_reached']['runs']}** (the others "
+             "skipped a waypoint as infeasible, Algorithm I's rule).", "",
              "| status | runs |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in s["status_counts"].items() if v]
     lines += ["", "Dispersions: " + "; ".join(f"`{k}` {v}" for k, v in
