@@ -88,10 +88,15 @@ def run_compare(args: argparse.Namespace) -> int:
     campaigns = [Path(c) for c in args.campaign]
     if not paths and not campaigns:
         raise InputError("nothing to fly: --no-suite and no --campaign")
-    for c in campaigns:  # a bad campaign file: one line, before anything flies
-        from mavigc.mission.campaign.spec import load_campaign
+    from mavigc.mission.campaign.spec import load_campaign
 
-        load_campaign(c, check_runs=False)
+    names = ["suite"] if paths else []
+    for c in campaigns:  # a bad campaign file: one line, before anything flies
+        name = load_campaign(c, check_runs=False).name
+        if name in names:
+            raise InputError(f"--campaign {c}: its name {name!r} is taken (by the mission "
+                             "suite or another campaign of this comparison)")
+        names.append(name)
     out = _out(args)
     files = ([cmp.suite_campaign(paths, schemes, out)] if paths else []) + campaigns
     comparison = cmp.Comparison(choices, tuple(files), out, args.runs)
