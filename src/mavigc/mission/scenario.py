@@ -64,6 +64,7 @@ __all__ = [
     "build_system",
     "mission_stops",
     "reach_radius",
+    "scenario_r_t",
     "supervisor_r_t",
     "MAX_DURATION",
     "MAX_TICKS",
@@ -461,6 +462,15 @@ def reach_radius(parameters: Mapping[str, Any], start: Any) -> float | None:
     `start` (its FMU's start value), else None (a supervisor without one)."""
     value = parameters.get("r_t", start)
     return float(value) if value is not None else None
+
+
+def scenario_r_t(scenario: Scenario) -> float | None:
+    """The reach radius a scenario's supervisor flies with (`reach_radius`, the start value
+    of its component's declaration)."""
+    spec = scenario.component("supervisor")
+    var = next((v for v in registered(spec.component).declaration.variables
+                if v.name == "r_t"), None)
+    return reach_radius(spec.parameters, var.start if var is not None else None)
 
 
 def supervisor_r_t(system: System) -> float | None:

@@ -90,9 +90,11 @@ def make_plots(campaign: Campaign, out_dir: Path, rows: list[dict]) -> list[str]
         ax.plot(e[:, 1], e[:, 0], "x", color=_BAD, ms=4, mew=0.8, alpha=0.8, zorder=4,
                 label=f"where a run that did not complete ended ({len(e)})")
     r_ts = set()
+    from mavigc.mission.scenario import load_scenario, scenario_r_t
+
     for s in campaign.scenarios:
-        wps = s.raw.get("supervisor", {}).get("waypoints", [])
-        r_t = s.raw.get("supervisor", {}).get("r_t")
+        sc = load_scenario(s.path, check_fmus=False, data=s.raw)
+        wps, r_t = sc.waypoints, scenario_r_t(sc)
         names: dict[tuple, list[str]] = {}
         for i, (wn, we) in enumerate(wps):
             names.setdefault((wn, we), []).append(str(i))
