@@ -752,7 +752,7 @@ def test_self_contained_in_fresh_venv(built_fmus, tmp_path):
     spec = {"runs": [{"fmu": str(p), "instance": n, "drive": DRIVES[n], "steps": 100}
                      for n, p in paths.items()],
             "interleave": True,
-            "absent": ["plant", "supervisor", "controller", "mavigc.fmi", "master", "pythonfmu",
+            "absent": ["mavigc", "plant", "supervisor", "controller", "master", "pythonfmu",
                        "scipy", "mav_igc"]}
     py = _fresh_venv(tmp_path)
     (tmp_path / "fresh").mkdir()

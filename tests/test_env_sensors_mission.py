@@ -166,7 +166,7 @@ def test_fmu_engine_equals_in_process_loop_on_a_turbulent_mission(built_fmus, tm
     fmu_run = run_scenario(scen, out=tmp_path / "fmu", progress=False, plots=False)
     direct = run_direct(scen)
     assert fmu_run.result.columns == direct.result.columns
-    assert fmu_run.result.data.shape == direct.result.data.shape == (401, 64)
+    assert fmu_run.result.data.shape == direct.result.data.shape == (401, 66)
     assert np.array_equal(fmu_run.result.data, direct.result.data, equal_nan=True)
     w = fmu_run.result.columns.index("environment.w_g")
     assert np.std(fmu_run.result.data[:, w]) > 0.05  # it is turbulent

@@ -30,7 +30,8 @@ START = {"MavPlant": {"elevator_cmd": -0.25, "rudder_cmd": 0.14},
          "WaypointSupervisor": {"gps_east": 7.0, "psi": 0.3},
          "IgcController": {"h": 19.0, "phi": 0.05},
          "MavEnvironment": {"w20": 7.7},  # light turbulence: the outputs move
-         "MavSensors": {"north": 3.0, "phi": 0.1}}
+         "MavSensors": {"north": 3.0, "phi": 0.1},
+         "BaselineController": {"h": 19.0, "phi": 0.05}}
 N_STEPS = 60
 
 pytestmark = pytest.mark.integration

@@ -106,7 +106,7 @@ def test_fmu_failure_mid_run_gives_partial_marked_results(toys, tmp_path, caplog
     assert "Discard" in r.reason
     np.testing.assert_array_equal(r.time, [0.0, 0.1, 0.2, 0.3])  # rows computed so far
     assert r.signal("c.count")[-1] == 3
-    assert any(rec.name == "master.fmu.f" and rec.levelno == logging.ERROR
+    assert any(rec.name == "mavigc.cosim.fmu.f" and rec.levelno == logging.ERROR
                and "rotor fell off" in rec.getMessage() for rec in caplog.records)
     summary = summarize(r, "toy", [])
     assert summary["status"] == "failed" and "rotor fell off" in summary["reason"]
