@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast bench fmus lint clean
+.PHONY: demo test test-fast bench fmus lint clean design-check
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python >= 3.11 is needed; set PYTHON=...)"; exit 2; }
@@ -40,6 +40,12 @@ test-fast: $(STAMP)
 bench: $(STAMP) fmus
 	@echo "make: every benchmark (4 min measured on 2 idle cores, 15.5 on busy ones; progress on stderr, the table on stdout)"
 	$(PY) -m benchmarks.run
+
+# re-run the full design of the packaged gains and compare bit for bit (issue 21; about
+# 1-2 min on 2 cores; exit 1 and the differing keys when it does not reproduce them)
+design-check: $(STAMP)
+	$(VENV)/bin/mav-igc design --seed 1 --check
+	$(VENV)/bin/mav-igc design --seed 1 --outputs paper --check
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks build_fmus.py

@@ -212,19 +212,22 @@ def bench_missions(scenario: Path, rounds: int, per_round: int = 3,
 
 
 def bench_design(repeats: int, stage=None):
-    """Wall time of `mav-igc design` (once: it is long) and `--quick` (median of repeats),
-    writing to a temporary folder. A run that exits non-zero is timed all the same and
-    its exit code and last stderr line are kept (the figure is then flagged)."""
+    """Wall time of `mav-igc design --check` (once: it is long; the full design, compared
+    bit for bit with the packaged gains: exit 0 when it reproduces them, `design_s_exit_codes`)
+    and `--quick` (median of repeats, writing to a temporary folder). A run that exits
+    non-zero is timed all the same and its exit code and last stderr line are kept (the
+    figure is then flagged)."""
     if importlib.util.find_spec("mission.designcli") is None:
         return None, "mav-igc design not available (mission.designcli missing)"
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in (("design_s", []), ("design_quick_s", ["--quick"])):
+        for label, extra in (("design_s", ["--check"]), ("design_quick_s", ["--quick"])):
             walls, codes, errs = [], [], []
-            for i in range(repeats if extra else 1):
+            for i in range(1 if "--check" in extra else repeats):
                 target = Path(tmp) / f"{label}_{i}" / "igc_gain.json"
-                wall, _rss, rc, err = _timed_child([str(MAV_IGC), "design", *extra, "--out",
-                                                    str(target)], ROOT)
+                where = [] if "--check" in extra else ["--out", str(target)]
+                wall, _rss, rc, err = _timed_child([str(MAV_IGC), "design", *extra, *where],
+                                                   ROOT)
                 walls.append(wall)
                 codes.append(rc)
                 if rc:
@@ -402,6 +405,8 @@ def _design_note(ds: dict, key: str) -> str:
     codes = ds.get(key + "_exit_codes", [])
     if any(codes):
         return f"exit codes {codes}: {ds.get(key + '_error', '')[:70]}"
+    if key == "design_s":
+        return "exit 0: reproduces the packaged gains bit for bit"
     return f"exit 0, {len(codes)} run(s)"
 
 
@@ -437,7 +442,7 @@ def format_table(res: dict) -> str:
         ("libcosim_ratio", "4 libcosim / ours", res["libcosim_ratio"],
          f"libcosim {f(lc.get('libcosim_wall_s'), '{:.3f}')} s" if lc else
          res["skipped"].get("libcosim_ratio", "")),
-        ("design_s", "5 mav-igc design [s]", res["design_s"],
+        ("design_s", "5 mav-igc design --check [s]", res["design_s"],
          res["skipped"].get("design_s", "") or _design_note(d["design"], "design_s")),
         ("design_quick_s", "5 mav-igc design --quick [s]", res["design_quick_s"],
          res["skipped"].get("design_quick_s", "") or _design_note(d["design"],

@@ -183,7 +183,14 @@ def console_main() -> None:
     results were written: measured with fmpy.simulate_fmu on MavPlant.fmu, 7 of 30 runs
     aborted, 0 of 30 with os._exit (docs/interop.md). Nothing of ours needs the C exit
     handlers. In-process callers (tests) use `main` and never reach this.
+
+    `mav-igc design` first re-executes itself on the pinned numerics of
+    `mission.designenv` (reproducible gains), unless they are pinned already.
     """
+    from mission.designenv import maybe_reexec
+
+    # `design` runs on the reference numerics (pinned BLAS kernels): it re-executes itself
+    maybe_reexec(sys.argv[1:], __spec__.name if __spec__ else __name__)
     try:
         code = main()
     except SystemExit as exc:  # argparse: --help (0), a usage error (2)

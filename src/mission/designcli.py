@@ -45,7 +45,7 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
                    help="design-point climb rate [m/s] (default 1, the paper's)")
     p.add_argument("--nav-constant", type=finite_arg("--nav-constant"), default=3.0, metavar="N",
                    help="PPN navigation constant N (default 3, the paper's)")
-    p.add_argument("--outputs", choices=("va", "paper"), default="va",
+    p.add_argument("--outputs", choices=("va", "paper"), default=None,
                    help="measured outputs: 'va' the paper's seven plus the airspeed (default, "
                         "a documented departure), 'paper' the paper's seven")
     p.add_argument("--reference-range", type=finite_arg("--reference-range"), default=40.0,
@@ -59,6 +59,10 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
                    help="plant data file (default: the packaged mav150.toml)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress on stderr (the result lines only)")
+    p.add_argument("--check", action="store_true",
+                   help="re-run the design and compare it, bit for bit, with the gain files "
+                        "named by --out / --rollhold-out (default: the packaged pair of these "
+                        "options); writes nothing; exit 1 on a difference")
 
 
 #: default output: a results folder, never the packaged gains (regenerate those on purpose
@@ -66,7 +70,71 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
 _DEFAULT_OUT = Path("results") / "design" / "igc_gain.json"
 
 
+def packaged_pair(args) -> tuple[Path, Path]:
+    """The packaged gain files a design with these options is stored as (the check's
+    default reference)."""
+    from controller.gains import default_gain_path
+
+    data = default_gain_path("igc").parent
+    tag = "" if args.outputs in (None, "va") else "_paper_outputs"
+    return data / f"igc_gain{tag}.json", data / f"rollhold_gain{tag}.json"
+
+
 def run_design(args) -> int:
+    if not getattr(args, "check", False):
+        return _run_design(args)
+    import json
+
+    from mission.designenv import VOLATILE, compare_docs
+
+    stored = packaged_pair(args)
+    if args.out:
+        stored = (Path(args.out), Path(args.rollhold_out) if args.rollhold_out
+                  else Path(args.out).with_name("rollhold_gain.json"))
+    for f in stored:
+        if not f.is_file():
+            raise InputError(f"--check: no gain file {f} to compare with")
+    with tempfile.TemporaryDirectory() as tmp:
+        new = (Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json")
+        code = _run_design(argparse.Namespace(**{**vars(args), "out": str(new[0]),
+                                                 "rollhold_out": str(new[1])}))
+        if code != 0:
+            print(f"mav-igc design --check: the design failed (exit {code}); nothing to "
+                  "compare", file=sys.stderr)
+            return code
+        docs = [(json.loads(a.read_text()), json.loads(b.read_text()))
+                for a, b in zip(stored, new, strict=True)]
+    return _report_check(stored, docs, VOLATILE, compare_docs)
+
+
+def _report_check(stored, docs, volatile, compare) -> int:
+    diffs = []
+    for path, (a, b) in zip(stored, docs, strict=True):
+        d = compare(a, b)
+        diffs += [f"{path.name}: {x}" for x in d]
+        pa, pb = a.get("provenance", {}), b.get("provenance", {})
+        notes = []
+        if pa.get("design_code", {}).get("sha256") != pb.get("design_code", {}).get("sha256"):
+            notes.append("design code digest differs (the code changed since the stored "
+                         "file was made)")
+        na, nb = pa.get("numerics"), pb.get("numerics")
+        if na != nb:
+            keys = sorted(k for k in set(na or {}) | set(nb or {})
+                          if (na or {}).get(k) != (nb or {}).get(k))
+            notes.append(f"numerical environment differs in {', '.join(keys) or 'all'}")
+        verdict = "reproduced bit for bit" if not d else f"{len(d)} differences"
+        print(f"{path}: {verdict}" + (f" ({'; '.join(notes)})" if notes else ""))
+    for x in diffs[:20]:
+        print(f"  {x}")
+    if len(diffs) > 20:
+        print(f"  ... {len(diffs) - 20} more")
+    print("check: " + ("the design reproduces the stored gains (every key but "
+                       f"{', '.join(volatile)})" if not diffs else
+                       "the design does NOT reproduce the stored gains"))
+    return 0 if not diffs else 1
+
+
+def _run_design(args) -> int:
     from controller import designer  # heavy: scipy.optimize, cvxpy (lazily in synthesis)
     from controller.gains import GainFileError, load_gain_file, save_gain_file
     from controller.synthesis import DesignError
@@ -99,7 +167,8 @@ def run_design(args) -> int:
         _trim(params if params is not None else _load(), *point)
     except TrimError as exc:
         raise InputError(f"design point {point}: {exc}") from None
-    spec = designer.DesignSpec(outputs=args.outputs, reference_range=args.reference_range,
+    spec = designer.DesignSpec(outputs=args.outputs or "va",
+                               reference_range=args.reference_range,
                                chi_source=args.chi_source, nav_constant=args.nav_constant)
     t0 = time.perf_counter()
     reasons = []
@@ -153,6 +222,9 @@ def run_design(args) -> int:
                               "complete")
                 fails += sc["failures"]
             if not fails:
+                from mission.designenv import provenance
+
+                prov = provenance(args, (args.params,) if args.params else ())
                 for d in (doc, rdoc):
                     d["acceptance"] = {"linear": "passed", "missions": {
                         "flights": sc["flights"], "failures": 0, "quick": args.quick,
@@ -160,6 +232,7 @@ def run_design(args) -> int:
                                 "{Gauss-Seidel, Jacobi} x {nominal, SCREEN_PERTURBATIONS}"},
                         "attempt": attempt}
                     d["design_time_total_s"] = time.perf_counter() - t0
+                    d["provenance"] = prov
                 save_gain_file(out, doc)
                 save_gain_file(rh_out, rdoc)
                 _print(doc, rdoc, out, rh_out, point, attempt, time.perf_counter() - t0, sc)
@@ -199,3 +272,4 @@ def _print(doc, rdoc, out, rh_out, point, attempt, wall, sc) -> None:
     print(f"accepted: candidate {attempt}, {sc['flights']} screening flights (Gauss-Seidel and "
           f"Jacobi, nominal and perturbed) all complete; design point {point}; "
           f"{wall:.0f} s")
+
