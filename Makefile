@@ -45,7 +45,7 @@ bench: $(STAMP) fmus
 # 1-2 min on 2 cores; exit 1 and the differing keys when it does not reproduce them)
 design-check: $(STAMP)
 	$(VENV)/bin/mav-igc design --seed 1 --check
-	$(VENV)/bin/mav-igc design --seed 1 --outputs paper --check
+	$(VENV)/bin/mav-igc design --seed 2 --outputs paper --check
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks build_fmus.py
