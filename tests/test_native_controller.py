@@ -84,6 +84,13 @@ LAW_CASES = {
                                      "transfer_time": 2.5}, tc.STEP),
     "flight_two_samples_a_step": (FLIGHT, {}, 2 * tc.STEP),
     "phi_ref_wiggle": (dict(FLIGHT, phi_ref=[0.0, 0.0, 0.2, 1.0]), {}, tc.STEP),
+    # the paper's forms (issue 21): d unscaled, phi_ref on phi alone, and the pure law
+    "flight_paper_switches": (dict(FLIGHT, phi_ref=[0.0, 0.0, 0.2, 1.0]),
+                              {"range_scaling": False, "rollhold_feedforward": False},
+                              tc.STEP),
+    "flight_paper_pure": (FLIGHT, {"range_scaling": False, "rollhold_feedforward": False,
+                                   "climb_rate_max": 0.0, "h_error_max": 0.0,
+                                   "transfer_time": 0.0}, tc.STEP),
 }
 
 

@@ -155,6 +155,8 @@ FLIGHT_CASES = {
                      "rollhold_extend": False}, {}),
     "feasibility_always_advance": ({"waypoints": _WPS, "feasibility": "always",
                                     "on_missed": "advance", "R_min": 30.0}, {}),
+    "feasibility_signed": ({"waypoints": _WPS, "feasibility": "always", "R_min": 30.0,
+                            "feasibility_sin": "signed", "reach_check": "igc"}, {}),
     "no_extension_no_crab": ({"waypoints": _WPS, "rollhold_extend": False}, {"crab": False}),
     "extension_wide": ({"waypoints": "40,0;20,2,30;150,0", "R_rollhold": 80.0,
                         "rollhold_margin": 12.0, "h_ref_default": 17.5},
@@ -247,7 +249,8 @@ _BAD_PARAMS = [{"r_t": 0.0}, {"R_min": -1.0}, {"phi_r": 0.0}, {"rho_switch": 3.5
                {"R_rollhold": 0.0}, {"rollhold_margin": -1.0},
                {"R_rollhold": -3.0, "rollhold_margin": -1.0},
                {"rho_hysteresis": -1.0, "chi_source": "x", "missed_margin": -1.0},
-               {"missed_samples": 0, "reach_check": "x"}, {"h_ref_default": -5.0}]
+               {"missed_samples": 0, "reach_check": "x"}, {"h_ref_default": -5.0},
+               {"feasibility_sin": "Abs"}, {"feasibility_sin": "x", "on_missed": "x"}]
 
 
 def _python_error(start: dict) -> str | None:

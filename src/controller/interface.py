@@ -11,15 +11,18 @@ from __future__ import annotations
 import math
 
 from controller.gains import SAMPLE_PERIOD, load_gain_file
-from fmikit.component import Declaration, integer, real, string
+from fmikit.component import Declaration, boolean, integer, real, string
 from plant.paper import INITIAL_ALTITUDE, PAPER_TRIM
 
-__all__ = ["DECLARATION", "LAW_OPTIONS"]
+__all__ = ["DECLARATION", "LAW_OPTIONS", "LAW_SWITCHES"]
 
 _GAIN = load_gain_file(None, "igc")
 #: the law's reference-shaping and transfer options, their defaults (`controller.law`
 #: LawParams takes them from here): issue 10's measured choices, README "Law"
 LAW_OPTIONS = {"climb_rate_max": 1.0, "h_error_max": 3.0, "transfer_time": 1.0}
+#: the law's on/off departures from the paper (issue 21), their defaults: true = ours,
+#: false = the paper's form (README "Law")
+LAW_SWITCHES = {"range_scaling": True, "rollhold_feedforward": True}
 _R0 = float(_GAIN.doc.get("reference_range", 0.0))  # r0 [m]: y_d = d at the start
 _LO, _HI = _GAIN.u_min.tolist(), _GAIN.u_max.tolist()
 
@@ -79,5 +82,11 @@ DECLARATION = Declaration(
                "IGC gain file (JSON, mav-igc-gain/1); '' = built-in resource", ""),
         string("rollhold_gain_file", "parameter",
                "roll-hold gain file; '' = built-in resource", ""),
+        boolean("range_scaling", "parameter",
+                "y_d = d (r0/max(r_a, r0))^2 with the gain's r0 (false: y_d = d, the paper's)",
+                LAW_SWITCHES["range_scaling"]),
+        boolean("rollhold_feedforward", "parameter",
+                "roll-hold reference through the steady banked turn (false: phi_ref on phi "
+                "alone, the paper's)", LAW_SWITCHES["rollhold_feedforward"]),
     ),
 )

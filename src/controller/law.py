@@ -22,9 +22,10 @@ The law is stateful (`initial`, `step`, `output`; state slots `LawState`, input 
 `LawInput` = the controller's declared inputs): altitude reference shaping (rate-limited
 h_c, |h - h_c| <= h_error_max), bumpless transfer at the first sample, every mode change,
 waypoint switch and change of the roll reference (the command offset at the switch decays
-linearly to zero over `transfer_time`), range-scaled miss distance. With
-climb_rate_max = h_error_max = inf, transfer_time = 0 and no range it is the paper's
-memoryless law.
+linearly to zero over `transfer_time`), range-scaled miss distance, roll-hold through the
+steady banked turn. With climb_rate_max = h_error_max = transfer_time = 0 (off) and
+range_scaling = rollhold_feedforward = False it is the paper's memoryless law (eq.
+igclaw; `command`, to the last bit).
 
 Arithmetic: numpy loads and checks the gain files; each sample runs on Python floats (the
 state a tuple), every sum in the order written, F (Y - Y_trim) column by column from zero:
@@ -46,13 +47,13 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.gains import SAMPLE_PERIOD, GainFile, GainFileError, load_gain_file
-from controller.interface import DECLARATION, LAW_OPTIONS
+from controller.interface import DECLARATION, LAW_OPTIONS, LAW_SWITCHES
 from fmikit.component import ParameterError
 from fmikit.errors import InputError
 
 __all__ = ["LawInput", "LawState", "Mode", "ModeError", "LawParams", "load_law_params",
-           "check_options", "command", "initial", "step", "output", "N_INPUTS", "N_STATE",
-           "scaled_miss_distance"]
+           "check_options", "check_switches", "command", "initial", "step", "output",
+           "N_INPUTS", "N_STATE", "scaled_miss_distance"]
 
 
 #: Slots of the law's input vector u: the controller's declared inputs in declaration order
@@ -113,6 +114,11 @@ class LawParams:
     transfer_time:   bumpless transfer: the command offset at a switch (first sample, mode,
                      waypoint or roll reference change) decays linearly to zero over this
                      time [s] (0: off).
+    range_scaling:   feed F the range-scaled miss distance y_d = d (r0 / max(r_a, r0))^2
+                     (the gain file's r0; False: y_d = d, the paper's law).
+    rollhold_feedforward: roll-hold through the steady banked turn (u_ff, y_ff of the
+                     gain file; False: the roll reference enters on phi alone, R_phi =
+                     phi_ref - phi_trim, the paper's form).
     """
 
     igc: GainFile
@@ -120,12 +126,20 @@ class LawParams:
     climb_rate_max: float = LAW_OPTIONS["climb_rate_max"]
     h_error_max: float = LAW_OPTIONS["h_error_max"]
     transfer_time: float = LAW_OPTIONS["transfer_time"]
+    range_scaling: bool = LAW_SWITCHES["range_scaling"]
+    rollhold_feedforward: bool = LAW_SWITCHES["rollhold_feedforward"]
 
     @cached_property
     def reference_range(self) -> float:
         """r0 of the range scaling [m] (NaN: the gain has no range scaling); read once, not
         at every sample."""
         return float(self.igc.doc.get("reference_range", math.nan))
+
+    @cached_property
+    def scaling_range(self) -> float:
+        """r0 the law scales d with [m]: the gain's, NaN when range_scaling is off (y_d =
+        d) or the gain has none."""
+        return self.reference_range if self.range_scaling else math.nan
 
     @cached_property
     def gains(self) -> tuple:
@@ -137,7 +151,8 @@ def load_law_params(gain_file: str | None = None, rollhold_gain_file: str | None
                     sample_period: float = SAMPLE_PERIOD, **options) -> LawParams:
     """The two gain files ("" or None: the packaged ones), checked against the law's sample
     period [s] and against each other (the same outputs). options: the LawParams fields
-    climb_rate_max, h_error_max, transfer_time."""
+    climb_rate_max, h_error_max, transfer_time (numbers) and range_scaling,
+    rollhold_feedforward (booleans)."""
     igc = load_gain_file(gain_file or None, "igc")
     rh = load_gain_file(rollhold_gain_file or None, "rollhold")
     for g in (igc, rh):
@@ -147,7 +162,9 @@ def load_law_params(gain_file: str | None = None, rollhold_gain_file: str | None
     if igc.F.shape != rh.F.shape:
         raise InputError(f"gain files {igc.path} and {rh.path}: outputs differ "
                          f"({igc.F.shape[1]} vs {rh.F.shape[1]})")
-    return LawParams(igc=igc, rollhold=rh, **check_options(options))
+    switches = {k: options.pop(k) for k in LAW_SWITCHES if k in options}
+    return LawParams(igc=igc, rollhold=rh, **check_options(options),
+                     **check_switches(switches))
 
 
 def check_options(options: dict) -> dict:
@@ -162,6 +179,15 @@ def check_options(options: dict) -> dict:
                                  f"got {value!r}")
         out[name] = float(value)
     return out
+
+
+def check_switches(switches: dict) -> dict:
+    """The LawParams switches (range_scaling, rollhold_feedforward), each a bool (the
+    controller FMU's Boolean parameters); a ParameterError names the first bad one."""
+    for name, value in switches.items():
+        if not isinstance(value, bool | np.bool_):
+            raise ParameterError(f"parameter '{name}' must be true or false, got {value!r}")
+    return {name: bool(value) for name, value in switches.items()}
 
 
 def scaled_miss_distance(d: float, r_a: float, r0: float) -> float:
@@ -206,7 +232,8 @@ def _raw(u, params: LawParams, h_c: float, h_rate: float, y_d: float, va: float)
     Roll-hold adds the reference feedforward of the gain file (the linear steady banked
     turn per radian of roll, x_ff/u_ff): U = U_trim + u_ff dphi_r + F (Y - Y_trim - y_ff
     dphi_r) with dphi_r = phi_ref - phi_trim, so phi = phi_ref is an equilibrium of the
-    linear loop (the SOF alone has no integral action on phi). F (Y - ...) is summed
+    linear loop (the SOF alone has no integral action on phi); rollhold_feedforward
+    False: R = dphi_r on phi alone (the paper's form). F (Y - ...) is summed
     column by column from zero (the native C's order)."""
     mode = u[_MODE]
     if mode == 0:
@@ -227,9 +254,12 @@ def _raw(u, params: LawParams, h_c: float, h_rate: float, y_d: float, va: float)
     cmd = g.u_trim
     if roll:
         dphi = u[_PHI_REF] - yt[_PHI]
-        dy = [a - b * dphi for a, b in zip(dy, g.ff_y, strict=True)]
+        if params.rollhold_feedforward:
+            dy = [a - b * dphi for a, b in zip(dy, g.ff_y, strict=True)]
+            cmd = [a + b * dphi for a, b in zip(cmd, g.ff_u, strict=True)]
+        else:  # the paper's form: the roll reference on phi alone
+            dy[_PHI] = dy[_PHI] - dphi
         dy[_D] = 0.0
-        cmd = [a + b * dphi for a, b in zip(cmd, g.ff_u, strict=True)]
     if h_rate != 0.0 and g.climb_u is not None:
         dy = [a - b * h_rate for a, b in zip(dy, g.climb_y, strict=True)]
         cmd = [a + b * h_rate for a, b in zip(cmd, g.climb_u, strict=True)]
@@ -298,7 +328,7 @@ def step(t: float, x, u, params: LawParams, dt: float = SAMPLE_PERIOD) -> tuple:
     the first three are the command held from t). u: the `N_INPUTS` values in `LawInput`
     order."""
     h_new, h_rate, h_law = _shaped_altitude(x[_S_H_CMD], u[_H], u[_H_REF], params, dt)
-    y_d = scaled_miss_distance(u[_D], u[_RANGE], params.reference_range)
+    y_d = scaled_miss_distance(u[_D], u[_RANGE], params.scaling_range)
     raw, g = _raw(u, params, h_law, h_rate, y_d, u[_VA])
     mode, phi_ref, wp = float(u[_MODE]), float(u[_PHI_REF]), float(u[_WP])
     # a switch: the first sample (from the initial trim command), a mode change, a new

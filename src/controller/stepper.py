@@ -16,11 +16,12 @@ from dataclasses import replace
 from typing import Any, NamedTuple
 
 from controller.gains import SAMPLE_PERIOD, default_gain_path
-from controller.interface import DECLARATION, LAW_OPTIONS
+from controller.interface import DECLARATION, LAW_OPTIONS, LAW_SWITCHES
 from controller.law import (
     N_STATE,
     LawParams,
     check_options,
+    check_switches,
     initial,
     load_law_params,
     output,
@@ -46,7 +47,8 @@ def configure(values: dict[str, Any]) -> Config:
              str(values["rollhold_gain_file"]) or str(default_gain_path("rollhold")))
     law = _GAIN_FILES.get(files, lambda f: load_law_params(f[0], f[1], SAMPLE_PERIOD))
     options = check_options({name: values[name] for name in LAW_OPTIONS})
-    return Config(replace(law, **options), SampleClock(SAMPLE_PERIOD))
+    switches = check_switches({name: values[name] for name in LAW_SWITCHES})
+    return Config(replace(law, **options, **switches), SampleClock(SAMPLE_PERIOD))
 
 
 _GAIN_FILES = FileCache()  # validated gain files, read once while unchanged

@@ -18,7 +18,8 @@ Generated (`IgcController_gen.c`):
 `gain_file` / `rollhold_gain_file` other than "" are refused at initialisation with a
 message (the gains are compiled in; the pythonfmu IgcController reads other files); the
 law options climb_rate_max, h_error_max, transfer_time are FMU parameters, checked in C as
-controller.stepper.configure does. `check_contract` holds the declaration and the law's
+controller.stepper.configure does, and so are the switches range_scaling and
+rollhold_feedforward (Booleans). `check_contract` holds the declaration and the law's
 slots to what the C reads.
 """
 
@@ -34,7 +35,8 @@ __all__ = ["check_contract", "generated_c", "sources"]
 MODEL_C = "controller_model.c"
 OUTPUTS = ("elevator_cmd", "rudder_cmd", "thrust_cmd")
 OPTIONS = ("climb_rate_max", "h_error_max", "transfer_time")
-PARAMETERS = (*OPTIONS, "gain_file", "rollhold_gain_file")
+SWITCHES = ("range_scaling", "rollhold_feedforward")
+PARAMETERS = (*OPTIONS, "gain_file", "rollhold_gain_file", *SWITCHES)
 ARRAYS = ("F", "y_trim", "u_trim", "u_min", "u_max", "ff_u", "ff_y")
 CLIMB = ("climb_u", "climb_y")
 #: the law's input slots the C reads by name (controller.law._<SLOT>) and their inputs
@@ -55,7 +57,7 @@ def check_contract() -> None:
 
     from controller import law
     from controller.interface import DECLARATION as d
-    from controller.interface import LAW_OPTIONS
+    from controller.interface import LAW_OPTIONS, LAW_SWITCHES
 
     problems = []
     for slot, name in SLOTS.items():
@@ -73,6 +75,9 @@ def check_contract() -> None:
         problems.append(f"parameters {d.parameters} (the C reads {PARAMETERS})")
     if tuple(LAW_OPTIONS) != OPTIONS:
         problems.append(f"law options {tuple(LAW_OPTIONS)} (the C checks {OPTIONS})")
+    if tuple(LAW_SWITCHES) != SWITCHES or any(d.var(n).type != "Boolean" for n in SWITCHES):
+        problems.append(f"law switches {tuple(LAW_SWITCHES)} (the C reads the Booleans "
+                        f"{SWITCHES})")
     if d.var("mode").type != "Integer" or d.var("waypoint_index").type != "Integer" \
             or d.names("local") != ("sample_period",):
         problems.append("mode and waypoint_index must be Integer inputs and sample_period "

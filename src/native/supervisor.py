@@ -2,7 +2,8 @@
 choices generated from the Python.
 
 Generated (`WaypointSupervisor_gen.c`): the mode and event codes (supervisor.algorithm.Mode,
-Event), the choices of on_missed, reach_check, chi_source, feasibility and missed_arming
+Event), the choices of on_missed, reach_check, chi_source, feasibility, missed_arming and
+feasibility_sin
 (supervisor.params, with the tuple text its messages quote), MIN_COURSE_SPEED
 (supervisor.algorithm), pi and the sample clock's tolerance. The parameters are the FMU's
 own (waypoints, r_t, R_min, ...), parsed and checked in C as supervisor.params does, with
@@ -27,7 +28,8 @@ OUTPUTS = ("miss_distance", "rho", "range", "mode", "phi_ref", "waypoint_index",
 PARAMETERS = ("waypoints", "r_t", "R_min", "phi_r", "rho_switch", "sample_period",
               "on_missed", "reach_check", "missed_samples", "missed_margin", "chi_source",
               "rho_hysteresis", "feasibility", "missed_arming", "h_ref_default",
-              "rollhold_extend", "R_rollhold", "airspeed", "rollhold_margin")
+              "rollhold_extend", "R_rollhold", "airspeed", "rollhold_margin",
+              "feasibility_sin")
 STATE = ("waypoint_index", "mode", "mission_complete", "n_reached", "n_infeasible",
          "n_missed", "last_event", "last_event_time", "range_prev", "range_min",
          "n_increase", "armed", "range_max", "crab", "fix_north", "fix_east", "fix_v_north",
@@ -38,11 +40,12 @@ CHOICES = (("ON_MISSED", "ON_MISSED_CHOICES", ("continue", "advance"), "ADVANCE"
            ("REACH_CHECK", "REACH_CHECK_CHOICES", ("igc", "any"), "ANY"),
            ("CHI_SOURCE", "CHI_SOURCE_CHOICES", ("course", "heading"), "COURSE"),
            ("FEASIBILITY", "FEASIBILITY_CHOICES", ("igc", "always"), "ALWAYS"),
-           ("MISSED_ARMING", "MISSED_ARMING_CHOICES", ("igc", "closing"), "CLOSING"))
+           ("MISSED_ARMING", "MISSED_ARMING_CHOICES", ("igc", "closing"), "CLOSING"),
+           ("FEASIBILITY_SIN", "FEASIBILITY_SIN_CHOICES", ("signed", "abs"), "SIGNED"))
 #: the C macro of the tested choice of each
 _TESTED = {"ON_MISSED": "SUP_ON_MISSED_ADVANCE", "REACH_CHECK": "SUP_REACH_ANY",
            "CHI_SOURCE": "SUP_CHI_COURSE", "FEASIBILITY": "SUP_FEASIBILITY_ALWAYS",
-           "MISSED_ARMING": "SUP_ARMING_CLOSING"}
+           "MISSED_ARMING": "SUP_ARMING_CLOSING", "FEASIBILITY_SIN": "SUP_FEASIBILITY_SIGNED"}
 
 
 def check_contract() -> None:

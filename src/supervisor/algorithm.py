@@ -23,8 +23,8 @@ Frames and conventions (see also `supervisor/README.md`):
 - PN guidance: a_c = N Va^2 d / r_a^2 = N Va^2 sin(rho) / r_a, eq. (gdlawf); positive a_c
   turns right. The LOS rate is sigma_dot = -Va sin(rho) / r_a, eq. (losr).
 - Feasibility: r_a > 2 R_min sin|rho|, eq. (rcons4) with N = 2. The paper writes sin(rho);
-  the absolute value makes the test symmetric for left turns (rho < 0), where the literal
-  form would always pass.
+  the absolute value (feasibility_sin = "abs", the data file's) makes the test symmetric
+  for left turns (rho < 0), where the literal form ("signed") always passes.
 
 Algorithm I (section IV-B), evaluated once per sample in `update`:
   STEP I   compute rho (and r_a);
@@ -232,12 +232,14 @@ def pn_acceleration(rho: float, range_: float, airspeed: float, nav_constant: fl
     return nav_constant * airspeed**2 * math.sin(rho) / range_
 
 
-def is_feasible(range_: float, rho: float, R_min: float) -> bool:
-    """Turn-radius feasibility, eq. (rcons4): r_a > 2 R_min sin|rho|.
+def is_feasible(range_: float, rho: float, R_min: float, signed: bool = False) -> bool:
+    """Turn-radius feasibility, eq. (rcons4): r_a > 2 R_min sin|rho| (signed: the paper's
+    printed r_a > 2 R_min sin(rho), which every rho <= 0 passes).
 
     Equivalent to "the N = 2 PN arc, radius r_a / (2 sin|rho|), is no tighter than R_min".
     """
-    return range_ > 2.0 * R_min * abs(math.sin(rho))
+    s = math.sin(rho)
+    return range_ > 2.0 * R_min * (s if signed else abs(s))
 
 
 #: below this ground speed [m/s] the GPS course is not used (the crab is kept)
@@ -370,7 +372,7 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
             _event(s, Event.REACHED, t)
             _advance(s, params)
             continue
-        feasible = is_feasible(r_a, geo.rho, params.R_min)
+        feasible = is_feasible(r_a, geo.rho, params.R_min, params.feasibility_sin == "signed")
         if params.feasibility == "always" and not feasible:
             _event(s, Event.INFEASIBLE, t)
             _advance(s, params)

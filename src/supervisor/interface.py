@@ -94,5 +94,8 @@ DECLARATION = Declaration(
              DEFAULTS.airspeed),
         real("rollhold_margin", "parameter", "m", "hysteresis of the roll-hold extension",
              DEFAULTS.rollhold_margin),
+        string("feasibility_sin", "parameter",
+               "eq. (rcons4) with sin|rho| ('abs') or the paper's printed sin(rho) ('signed')",
+               DEFAULTS.feasibility_sin),
     ),
 )

@@ -33,6 +33,7 @@ __all__ = [
     "flight_extensions",
     "FEASIBILITY_CHOICES",
     "MISSED_ARMING_CHOICES",
+    "FEASIBILITY_SIN_CHOICES",
     "SupervisorParamError",
     "SupervisorParams",
     "Waypoint",
@@ -51,6 +52,7 @@ REACH_CHECK_CHOICES = ("igc", "any")
 CHI_SOURCE_CHOICES = ("course", "heading")
 FEASIBILITY_CHOICES = ("igc", "always")
 MISSED_ARMING_CHOICES = ("igc", "closing")
+FEASIBILITY_SIN_CHOICES = ("signed", "abs")
 
 DEFAULT_PARAM_FILE = "supervisor.toml"
 
@@ -213,6 +215,9 @@ class SupervisorParams:
                     "closing" (armed once r_a has fallen by missed_margin from its largest
                     value on this approach, in any mode).
     h_ref_default:  altitude reference for waypoints without an altitude [m].
+    feasibility_sin: "signed" (paper eq. (rcons4) as printed: r_a > 2 R_min sin rho, which
+                    a waypoint to the left, rho < 0, always passes) or "abs" (r_a > 2 R_min
+                    sin|rho|, symmetric).
     rollhold_extend: in roll-hold, fly wings level while the waypoint lies inside the
                     roll-hold turn circle (r_a < 2 R_rollhold sin|rho|, where the turn can
                     never point at it), and turn again once it is outside by
@@ -246,6 +251,7 @@ class SupervisorParams:
     R_rollhold: float = 0.0
     airspeed: float = 8.0
     rollhold_margin: float = 5.0
+    feasibility_sin: str = "signed"
 
     def __post_init__(self):
         if isinstance(self.waypoints, str):
@@ -289,7 +295,8 @@ class SupervisorParams:
                                        f"got {self.rho_hysteresis!r}")
         for name, choices in (("chi_source", CHI_SOURCE_CHOICES),
                               ("feasibility", FEASIBILITY_CHOICES),
-                              ("missed_arming", MISSED_ARMING_CHOICES)):
+                              ("missed_arming", MISSED_ARMING_CHOICES),
+                              ("feasibility_sin", FEASIBILITY_SIN_CHOICES)):
             if getattr(self, name) not in choices:
                 raise SupervisorParamError(f"{name}: must be one of {choices}, got "
                                            f"{getattr(self, name)!r}")
@@ -326,7 +333,7 @@ _UNIT_SCALE = {"m": 1.0, "m/s": 1.0, "s": 1.0, "1": 1.0, "": 1.0, "rad": 1.0,
 _FILE_KEYS = ("waypoints", "r_t", "airspeed", "phi_max", "phi_r", "rho_switch", "on_missed",
               "reach_check", "missed_samples", "missed_margin", "sample_period", "chi_source",
               "rho_hysteresis", "feasibility", "missed_arming", "h_ref_default", "rollhold_extend",
-              "rollhold_margin")
+              "rollhold_margin", "feasibility_sin")
 
 
 def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorParams:
@@ -366,7 +373,7 @@ def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorP
         value, unit = entry["value"], entry["unit"]
         if isinstance(value, str | bool):
             if key not in ("waypoints", "on_missed", "reach_check", "chi_source", "feasibility",
-                           "missed_arming", "rollhold_extend"):
+                           "missed_arming", "rollhold_extend", "feasibility_sin"):
                 raise SupervisorParamError(f"{source}: key {key!r} must be a finite number, "
                                            f"got {value!r}")
             values[key] = value

@@ -6,6 +6,7 @@
  *                          (law.step at every SampleClock instant on the 0.02 s grid)
  *   controller/law.py      initial, step (bumpless transfer), _shaped_altitude,
  *                          scaled_miss_distance, _raw: U = U_trim [+ u_ff dphi]
+ *                          (range_scaling, rollhold_feedforward: the paper's forms off)
  *                          [+ u_c h_rate] + F (Y - Y_trim - R), saturated
  * The gains are the packaged gain files, loaded and validated by controller.gains at build
  * time and compiled in (IgcController_gen.c, native.controller: the arrays of each
@@ -26,6 +27,8 @@ typedef struct {
     double climb_rate_max; /* [m/s] */
     double h_error_max;    /* [m] */
     double transfer_time;  /* [s] */
+    int range_scaling;        /* y_d = d (r0/max(r_a, r0))^2 (0: y_d = d) */
+    int rollhold_feedforward; /* roll-hold through the steady turn (0: phi_ref on phi) */
     /* state (controller.law.LawState slots) */
     double x[CTL_NS];
 } CtlData;
@@ -69,6 +72,8 @@ static int model_configure(MavInstance *m) {
     CD(m)->climb_rate_max = values[0];
     CD(m)->h_error_max = values[1];
     CD(m)->transfer_time = values[2];
+    CD(m)->range_scaling = V_range_scaling != fmi2False;
+    CD(m)->rollhold_feedforward = V_rollhold_feedforward != fmi2False;
     return 0;
 }
 
@@ -142,9 +147,13 @@ static int ctl_raw(MavInstance *m, const double *u, double h_c, double h_rate, d
     for (i = 0; i < 3; ++i) cmd[i] = g->u_trim[i];
     if (roll) {
         dphi = u[CTL_PHI_REF] - g->y_trim[CTL_PHI];
-        for (j = 0; j < CTL_NY; ++j) dy[j] = dy[j] - g->ff_y[j] * dphi;
+        if (CD(m)->rollhold_feedforward) {
+            for (j = 0; j < CTL_NY; ++j) dy[j] = dy[j] - g->ff_y[j] * dphi;
+            for (i = 0; i < 3; ++i) cmd[i] = cmd[i] + g->ff_u[i] * dphi;
+        } else { /* the paper's form: the roll reference on phi alone */
+            dy[CTL_PHI] = dy[CTL_PHI] - dphi;
+        }
         dy[CTL_D] = 0.0;
-        for (i = 0; i < 3; ++i) cmd[i] = cmd[i] + g->ff_u[i] * dphi;
     }
     if (h_rate != 0.0 && g->has_climb) {
         for (j = 0; j < CTL_NY; ++j) dy[j] = dy[j] - g->climb_y[j] * h_rate;
@@ -168,7 +177,8 @@ static int ctl_step(MavInstance *m, double t, const double *u, double dt) {
     const CtlGain *g = &CTL_GAINS[0]; /* ctl_raw sets it */
     int i, switched;
     ctl_shaped_altitude(cd, u[CTL_H], u[CTL_H_REF], dt, &h_new, &h_rate, &h_law);
-    y_d = ctl_scaled_miss_distance(u[CTL_D], u[CTL_RANGE], CTL_R0);
+    /* LawParams.scaling_range: the gain's r0, NaN with range_scaling off */
+    y_d = ctl_scaled_miss_distance(u[CTL_D], u[CTL_RANGE], cd->range_scaling ? CTL_R0 : NAN);
     if (ctl_raw(m, u, h_law, h_rate, y_d, u[CTL_VA], raw, &g) != 0) return -1;
     memcpy(out, x, sizeof out);
     mode = u[CTL_MODE];

@@ -30,7 +30,7 @@ typedef struct {
     double r_t, R_min, phi_r, rho_switch, missed_margin, sample_period, rho_hysteresis;
     double h_ref_default, R_rollhold, rollhold_margin;
     int32_t missed_samples, advance_on_missed, reach_any, chi_course, feasibility_always;
-    int32_t arming_closing, rollhold_extend;
+    int32_t arming_closing, rollhold_extend, feasibility_signed;
     /* state (supervisor.algorithm.SupervisorState) */
     int32_t waypoint_index, mode, mission_complete, n_reached, n_infeasible, n_missed;
     int32_t last_event, n_increase, armed, extending;
@@ -339,7 +339,7 @@ static int model_configure(MavInstance *m) {
         const char *name, *value;
         const char *const *choices;
         const char *choices_repr;
-    } strings[5];
+    } strings[6];
     memset(&c, 0, sizeof c);
     if (sup_parse_waypoints(m, V_waypoints, &c.wp, &c.n_wp) != 0) return -1;
 #define SUP_FAIL(...)                                            \
@@ -382,11 +382,14 @@ static int model_configure(MavInstance *m) {
     strings[1].choices = SUP_FEASIBILITY; strings[1].choices_repr = SUP_FEASIBILITY_REPR;
     strings[2].name = "missed_arming"; strings[2].value = V_missed_arming;
     strings[2].choices = SUP_MISSED_ARMING; strings[2].choices_repr = SUP_MISSED_ARMING_REPR;
-    strings[3].name = "on_missed"; strings[3].value = V_on_missed;
-    strings[3].choices = SUP_ON_MISSED; strings[3].choices_repr = SUP_ON_MISSED_REPR;
-    strings[4].name = "reach_check"; strings[4].value = V_reach_check;
-    strings[4].choices = SUP_REACH_CHECK; strings[4].choices_repr = SUP_REACH_CHECK_REPR;
-    for (k = 0; k < 3; ++k)
+    strings[3].name = "feasibility_sin"; strings[3].value = V_feasibility_sin;
+    strings[3].choices = SUP_FEASIBILITY_SIN;
+    strings[3].choices_repr = SUP_FEASIBILITY_SIN_REPR;
+    strings[4].name = "on_missed"; strings[4].value = V_on_missed;
+    strings[4].choices = SUP_ON_MISSED; strings[4].choices_repr = SUP_ON_MISSED_REPR;
+    strings[5].name = "reach_check"; strings[5].value = V_reach_check;
+    strings[5].choices = SUP_REACH_CHECK; strings[5].choices_repr = SUP_REACH_CHECK_REPR;
+    for (k = 0; k < 4; ++k)
         if (sup_choice(strings[k].value, strings[k].choices, 2) < 0) {
             sup_str_repr(strings[k].value, strlen(strings[k].value), rep, sizeof rep);
             SUP_FAIL("%s: must be one of %s, got %s", strings[k].name, strings[k].choices_repr,
@@ -396,7 +399,7 @@ static int model_configure(MavInstance *m) {
         SUP_FAIL("missed_margin: must be >= 0, got %s", mav_repr(V_missed_margin, b));
     if (V_missed_samples < 1)
         SUP_FAIL("missed_samples: must be an integer >= 1, got %d", (int)V_missed_samples);
-    for (k = 3; k < 5; ++k)
+    for (k = 4; k < 6; ++k)
         if (sup_choice(strings[k].value, strings[k].choices, 2) < 0) {
             sup_str_repr(strings[k].value, strlen(strings[k].value), rep, sizeof rep);
             SUP_FAIL("%s: must be one of %s, got %s", strings[k].name, strings[k].choices_repr,
@@ -427,6 +430,7 @@ static int model_configure(MavInstance *m) {
     c.feasibility_always = strcmp(V_feasibility, SUP_FEASIBILITY_ALWAYS) == 0;
     c.arming_closing = strcmp(V_missed_arming, SUP_ARMING_CLOSING) == 0;
     c.rollhold_extend = V_rollhold_extend != fmi2False;
+    c.feasibility_signed = strcmp(V_feasibility_sin, SUP_FEASIBILITY_SIGNED) == 0;
     free(d->wp);
     free(d->statuses);
     *d = c; /* the state is set by model_initial */
@@ -599,7 +603,10 @@ static void sup_update(MavInstance *m, double t) {
             sup_advance(d);
             continue;
         }
-        feasible = r_a > 2.0 * d->R_min * fabs(sin(g.rho)); /* algorithm.is_feasible */
+        { /* algorithm.is_feasible (feasibility_sin "signed": the paper's sin(rho)) */
+            const double s = sin(g.rho);
+            feasible = r_a > 2.0 * d->R_min * (d->feasibility_signed ? s : fabs(s));
+        }
         if (d->feasibility_always && !feasible) {
             sup_event(m, SUP_EVENT_INFEASIBLE, t);
             sup_advance(d);
