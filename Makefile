@@ -41,11 +41,14 @@ bench: $(STAMP) fmus
 	@echo "make: every benchmark (4 min measured on 2 idle cores, 15.5 on busy ones; progress on stderr, the table on stdout)"
 	$(PY) -m benchmarks.run
 
-# re-run the full design of the packaged gains and compare bit for bit (issue 21; about
-# 1-2 min on 2 cores; exit 1 and the differing keys when it does not reproduce them)
+# re-run the designs of the packaged gains and compare bit for bit (issue 21; measured
+# 1, 7-11, 0.5 and 8-16 min on 2 busy cores; exit 1 and the differing keys when one does
+# not reproduce them)
 design-check: $(STAMP)
 	$(VENV)/bin/mav-igc design --seed 1 --check
 	$(VENV)/bin/mav-igc design --seed 2 --outputs paper --check
+	$(VENV)/bin/mav-igc design --method paper --seed 1 --check
+	$(VENV)/bin/mav-igc design --method paper-flyable --seed 1 --check
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks build_fmus.py

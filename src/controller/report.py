@@ -58,11 +58,13 @@ def gain_model(g, params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0, rang
     """The design model a gain file's F closes, freshly trimmed at (airspeed, turn rate,
     climb rate): the loop that flies (kinematic guidance at the file's reference range, or
     `range_m`; the airspeed output if F has eight columns) for gains of the robust design,
-    the paper's Theorem-I model otherwise. Returns (model, kinematic)."""
+    the paper's Theorem-I model otherwise (with the file's `guidance_sign`, `--method
+    paper`'s +1). Returns (model, kinematic)."""
     from controller.igc_model import kinematic_guidance, with_airspeed_output
     from controller.plantmodel import design_model
 
-    m = design_model(params, airspeed, turn_rate, climb_rate, g.doc.get("nav_constant", 3.0))
+    m = design_model(params, airspeed, turn_rate, climb_rate, g.doc.get("nav_constant", 3.0),
+                     float(g.doc.get("guidance_sign", -1.0)))
     kin = g.doc.get("guidance") == "kinematic"
     if kin:
         r0 = float(g.doc.get("reference_range", g.doc.get("design_spec", {}).get(

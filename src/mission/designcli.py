@@ -27,7 +27,16 @@ __all__ = ["add_arguments_design", "run_design"]
 log = logging.getLogger(__name__)
 
 
+#: the synthesis methods of `--method`
+METHODS = ("robust", "paper", "paper-flyable")
+
+
 def add_arguments_design(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--method", choices=METHODS, default="robust",
+                   help="synthesis: 'robust' (default: the robust design on the loop that "
+                        "flies), 'paper' (the paper's Theorem-I model, free d column, LMI + "
+                        "GA-chosen slack, as written; reported, not screened for acceptance), "
+                        "'paper-flyable' (the smallest change of it that flies)")
     p.add_argument("--quick", action="store_true",
                    help="reduced case set, no LMI refinement, short mission screen (for tests)")
     p.add_argument("--seed", type=seed_arg("--seed"), default=1,
@@ -76,6 +85,10 @@ def packaged_pair(args) -> tuple[Path, Path]:
     from controller.gains import default_gain_path
 
     data = default_gain_path("igc").parent
+    method = getattr(args, "method", "robust")
+    if method != "robust":
+        tag = "_" + method.replace("-", "_")
+        return data / f"igc_gain{tag}.json", data / f"rollhold_gain{tag}.json"
     tag = "" if args.outputs in (None, "va") else "_paper_outputs"
     return data / f"igc_gain{tag}.json", data / f"rollhold_gain{tag}.json"
 
@@ -98,10 +111,10 @@ def run_design(args) -> int:
         new = (Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json")
         code = _run_design(argparse.Namespace(**{**vars(args), "out": str(new[0]),
                                                  "rollhold_out": str(new[1])}))
-        if code != 0:
+        if code != 0 and not all(f.is_file() for f in new):
             print(f"mav-igc design --check: the design failed (exit {code}); nothing to "
                   "compare", file=sys.stderr)
-            return code
+            return code  # (--method paper writes what it found even when it does not fly)
         docs = [(json.loads(a.read_text()), json.loads(b.read_text()))
                 for a, b in zip(stored, new, strict=True)]
     return _report_check(stored, docs, VOLATILE, compare_docs)
@@ -167,6 +180,8 @@ def _run_design(args) -> int:
         _trim(params if params is not None else _load(), *point)
     except TrimError as exc:
         raise InputError(f"design point {point}: {exc}") from None
+    if getattr(args, "method", "robust") != "robust":
+        return _run_paper(args, params, out, rh_out, point)
     spec = designer.DesignSpec(outputs=args.outputs or "va",
                                reference_range=args.reference_range,
                                chi_source=args.chi_source, nav_constant=args.nav_constant)
@@ -273,3 +288,104 @@ def _print(doc, rdoc, out, rh_out, point, attempt, wall, sc) -> None:
           f"Jacobi, nominal and perturbed) all complete; design point {point}; "
           f"{wall:.0f} s")
 
+
+def _run_paper(args, params, out: Path, rh_out: Path, point) -> int:
+    """`--method paper` / `paper-flyable`: the paper's synthesis (controller.paperdesign),
+    then what it gives on our plant: gamma, spectral radius, disk margins, the loop that
+    flies, the exact linear checks and the screening missions. Reported and written, not
+    gated (a reproduction of a method, not a gain we fly by default); exit 0 when the pair
+    passes the linear checks and every screening flight, 1 otherwise, and when the
+    synthesis finds no gain at all (nothing written)."""
+    from dataclasses import replace
+
+    from controller import designer, paperdesign
+    from controller.gains import GainFileError, load_gain_file, save_gain_file
+    from controller.synthesis import DesignError
+    from mission.designenv import provenance
+    from mission.progress import Console
+    from mission.robustness import screen, screen_cases
+
+    if args.outputs == "va":
+        raise InputError(f"--method {args.method} designs on the paper's seven outputs: "
+                         "--outputs va does not apply")
+    spec = paperdesign.FLYABLE if args.method == "paper-flyable" else paperdesign.PaperSpec()
+    spec = replace(spec, nav_constant=args.nav_constant)
+    t0 = time.perf_counter()
+    ui = Console(quiet=getattr(args, "quiet", False))
+    n_screen = len(screen_cases((), args.quick))
+    ui.begin(f"design --method {args.method}" + (" --quick" if args.quick else ""),
+             stages=None, expected_s=120.0 if args.quick else 400.0,
+             note=f"IGC gain, roll-hold gain (GA over the LMI's slack), {n_screen} screening "
+                  "flights")
+    try:
+        with ui.stage("IGC gain (GA: slack N_d, LMI: F_d)", None, "start") as st:
+            doc = paperdesign.design_paper_igc(
+                params, spec, args.seed, args.quick, point,
+                on_start=lambda k, J, st=st: st.advance(index=f"{J:.3g}"))
+        with ui.stage("roll-hold gain (GA: slack N_d, LMI: F_d)", None, "start") as st:
+            rdoc = paperdesign.design_paper_rollhold(
+                params, spec, args.seed, args.quick,
+                on_start=lambda k, J, st=st: st.advance(index=f"{J:.3g}"))
+    except DesignError as exc:
+        print(f"mav-igc design --method {args.method}: failed (seed {args.seed}): {exc}; "
+              f"nothing written to {out}", file=sys.stderr)
+        return 1
+    linear = designer.linear_acceptance(doc) + designer.linear_acceptance(rdoc)
+    with tempfile.TemporaryDirectory() as tmp:
+        gi, gr = Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json"
+        save_gain_file(gi, doc)
+        save_gain_file(gr, rdoc)
+        try:
+            load_gain_file(gi, "igc")
+            load_gain_file(gr, "rollhold")
+        except GainFileError as exc:
+            print(f"mav-igc design --method {args.method}: the pair does not load: "
+                  f"{str(exc).split(': ', 1)[-1]}; nothing written", file=sys.stderr)
+            return 1
+        with ui.stage("mission screen", n_screen, "flight") as st:
+            sc = screen(gi, gr, quick=args.quick, param_file=args.params or "",
+                        chi_source=args.chi_source,
+                        progress=lambda done, total, flight, st=st: st.advance())
+            st.finish(f"{sc['flights'] - len(sc['failures'])} of {sc['flights']} complete")
+    prov = provenance(args, (args.params,) if args.params else ())
+    for d in (doc, rdoc):
+        d["acceptance"] = {"gated": False, "linear": linear or "passed",
+                           "missions": {"flights": sc["flights"],
+                                        "failures": sc["failures"], "quick": args.quick},
+                           "note": "--method paper: the design is reported, not gated"}
+        d["design_time_total_s"] = time.perf_counter() - t0
+        d["provenance"] = prov
+    save_gain_file(out, doc)
+    save_gain_file(rh_out, rdoc)
+    _print_paper(doc, rdoc, out, rh_out, linear, sc, args.method, time.perf_counter() - t0)
+    return 0 if not linear and not sc["failures"] else 1
+
+
+def _print_paper(doc, rdoc, out, rh_out, linear, sc, method, wall) -> None:
+    for d, path, what in ((doc, out, "IGC"), (rdoc, rh_out, "roll-hold")):
+        dm = d["delay_margin"]
+        print(f"{what} gain -> {path}  (paper's synthesis, {d['guidance']} model, gamma "
+              f"{d['gamma']:.4g}, sweep {d['gamma_sweep']:.4g}, paper index "
+              f"{d['paper_index']:.3g})")
+        print("  spectral radius, 0/1/2 extra samples: design trim "
+              + " / ".join(f"{dm['design_trim'][f'extra_samples_{k}']:.5f}" for k in range(3))
+              + "; level " + " / ".join(f"{dm['operating_point'][f'extra_samples_{k}']:.5f}"
+                                        for k in range(3)))
+        fl = {k: v for k, v in d["flying_loop"].items() if k != "note"}
+        scaled = "scaled d" if d.get("reference_range") else "unscaled d"
+        print(f"  loop that flies (level, {scaled}), radius: " + ", ".join(
+            f"{k} {v[0]:.4f}" for k, v in fl.items()))
+        for pt, v in d["margins"].items():
+            if "error" in v:
+                print(f"  margins at {pt}: {v['error']}")
+                continue
+            print(f"  margins at {pt}: " + ", ".join(
+                f"{c} +-{v[c]['gain_db']:.1f} dB/+-{v[c]['phase_deg']:.0f} deg"
+                for c in ("elevator", "rudder", "thrust", "all"))
+                + f"; delay {v['delay_samples']:.2f} samples")
+    print(f"linear checks: {'passed' if not linear else f'{len(linear)} failed'}"
+          + "".join(f"\n  {x}" for x in linear[:8]))
+    print(f"mission screen: {sc['flights'] - len(sc['failures'])} of {sc['flights']} complete"
+          + "".join(f"\n  {x}" for x in sc["failures"][:12])
+          + (f"\n  ... {len(sc['failures']) - 12} more" if len(sc["failures"]) > 12 else ""))
+    print(f"--method {method}: written (reported, not gated); {wall:.0f} s")
