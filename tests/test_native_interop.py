@@ -526,7 +526,8 @@ def _fmus(built_fmus, native: bool) -> dict[str, Path]:
 def test_libcosim_flies_the_rectangle_with_the_native_fmus(built_fmus, tmp_path):
     """libcosim (its own master: Jacobi, integer-ns time, dt from rounded times) on the
     rectangle, for as long as our master in libcosim's scheme flies it (with issue 10's
-    flight stack the Jacobi loop completes it: 95.02 s, measured, 97.02 s with issue 21's
+    flight stack the Jacobi loop completes it: 95.02 s, measured; 97.02 s in process (our
+    master, Jacobi) with issue 21's
     gains; the earlier gains crashed it near t = 68 s):
 
     every native FMU is its pythonfmu twin bit for bit also here: all native, native
