@@ -109,5 +109,8 @@ DECLARATION = Declaration(
              DEFAULTS.airspeed, min=0.0),
         real("rollhold_margin", "parameter", "m", "hysteresis of the roll-hold extension",
              DEFAULTS.rollhold_margin, min=0.0),
+        string("feasibility_sin", "parameter",
+               "eq. (rcons4) with sin|rho| ('abs') or the paper's printed sin(rho) ('signed')",
+               DEFAULTS.feasibility_sin),
     ),
 )
