@@ -260,7 +260,7 @@ def bench_memory(scenario: Path, repeats: int, stage=None):
                                            "--out", str(Path(tmp) / "p")], ROOT)
     if stage is not None:
         stage.advance(1, last=f"{mb_p:.0f} MB with plots")
-    mods = subprocess.run([sys.executable, "-c", "import sys, mission.cli as c; "
+    mods = subprocess.run([sys.executable, "-c", "import sys, mavigc.mission.cli as c; "
                            "c._parser(); print(int('cvxpy' in sys.modules))"],
                           cwd=ROOT, capture_output=True, text=True)
     return {"peak_rss_mb": max(mb_p, statistics.median(rss)), "peak_rss_mb_no_plots":

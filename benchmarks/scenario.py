@@ -16,8 +16,8 @@ def real_controller_available(fmu_dir: Path) -> str | None:
     """None when the real controller can be timed, else the reason it cannot."""
     if not (fmu_dir / "IgcController.fmu").is_file():
         return f"{fmu_dir / 'IgcController.fmu'} not built"
-    if importlib.util.find_spec("controller.law") is None:
-        return "controller.law missing"
+    if importlib.util.find_spec("mavigc.components.igc.law") is None:
+        return "mavigc.components.igc.law missing"
     try:
         from mavigc.components.igc.law import load_law_params
 

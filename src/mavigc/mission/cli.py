@@ -1,9 +1,10 @@
 """The `mav-igc` command line.
 
 Every sub-command lives in the mission package (`mission.*cli`, `mission.campaign.cli`,
-`mission.ssp`; `build` in mavigc.fmi) and is imported lazily, so
-`mav-igc run` does not import the synthesis stack (cvxpy) and `mav-igc trim`
-does not import fmpy.
+`mission.ssp`; `build` in mavigc.fmi) and is imported lazily: only the module of the
+sub-command given is imported, so `mav-igc run` imports neither the synthesis stack
+(cvxpy) nor scipy.optimize (the trim) nor matplotlib until plots are drawn, and
+`mav-igc trim` does not import fmpy (docs/benchmarks.md, "What a run imports").
 
 Exit codes: 0 success, 1 a mission or check that ran but failed, 2 bad input
 (one line on stderr naming the file, key or variable; no traceback; a usage error too),
@@ -93,7 +94,13 @@ _PATH_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, e
                 errno.EPERM, errno.EROFS, errno.ELOOP, errno.EEXIST}
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of `argv` (default: sys.argv[1:]). Every sub-command is named with its
+    help text, but only the chosen one's module is imported (its arguments added): the
+    first word of argv that is not an option; `mav-igc --help` imports none of them, so
+    `mav-igc run` costs what a run needs, not scipy.optimize for `trim` (issue 24)."""
+    argv = sys.argv[1:] if argv is None else argv
+    chosen = next((a for a in argv if not a.startswith("-")), None)
     parser = _Parser(
         prog="mav-igc",
         description=("Integrated guidance and control of a 150 mm MAV as FMI co-simulation "
@@ -106,6 +113,8 @@ def _parser() -> argparse.ArgumentParser:
     for name, (module, help_text) in _COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module, _name=name)
+        if name != chosen:
+            continue
         try:
             mod = importlib.import_module(module)
         except ModuleNotFoundError as exc:  # a component not installed / not built yet
@@ -141,7 +150,7 @@ def _logging(verbose: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _parser()
+    parser = _parser(argv)
     args = parser.parse_args(argv)
     _logging(args.verbose)
     if getattr(args, "_missing", None):
