@@ -34,6 +34,14 @@ def toys(toy_fmu):
     return {fmu.stem: fmu for fmu in built}
 
 
+@pytest.fixture(autouse=True, params=["c", "python"])
+def tick_loop(request, monkeypatch):
+    """Every test here on both tick loops of the engine: the C loop (cosim.cloop, the
+    default where a C compiler is found) and the Python one (MAV_IGC_LOOP=python)."""
+    monkeypatch.setenv("MAV_IGC_LOOP", request.param)
+    return request.param
+
+
 def _opts(duration, **kw):
     # plain pythonfmu 0.7.0 FMUs have no InitialUnknowns: fmpy validation would fail
     return RunOptions(duration=duration, validate=False, **kw)
@@ -106,7 +114,7 @@ def test_fmu_failure_mid_run_gives_partial_marked_results(toys, tmp_path, caplog
     assert "Discard" in r.reason
     np.testing.assert_array_equal(r.time, [0.0, 0.1, 0.2, 0.3])  # rows computed so far
     assert r.signal("c.count")[-1] == 3
-    assert any(rec.name == "master.fmu.f" and rec.levelno == logging.ERROR
+    assert any(rec.name == "mavigc.cosim.fmu.f" and rec.levelno == logging.ERROR
                and "rotor fell off" in rec.getMessage() for rec in caplog.records)
     summary = summarize(r, "toy", [])
     assert summary["status"] == "failed" and "rotor fell off" in summary["reason"]

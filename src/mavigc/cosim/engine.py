@@ -23,13 +23,19 @@ next tick with status "interrupted". Details: src/mavigc/cosim/README.md.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import hashlib
 import logging
 import math
+import os
 import shutil
 import sys
+import tempfile
 import time as _time
+import zipfile
 from collections.abc import Mapping
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -39,7 +45,7 @@ from mavigc.cosim.interrupt import PENDING, shielded, signal_name
 from mavigc.cosim.result import FmuMessage, RunOptions, RunResult, StopChecker, nonfinite_reason
 from mavigc.cosim.system import NS_PER_S, Interface, System, init_passes, resolve
 
-__all__ = ["run_system"]
+__all__ = ["run_system", "fmu_cache"]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +70,7 @@ class _Instance:
         self.h = step_ns / NS_PER_S
         self.period = period
         self.unzipdir: str | None = None
+        self.owned = False  # the unzip folder is this run's (not the process cache's)
         self.fmu = None
         self.worst = 0  # worst status seen
         self.initialized = False
@@ -71,10 +78,16 @@ class _Instance:
         self.messages: list[FmuMessage] = []
         # filled by _resolve_calls
         self.gets: list[tuple[Any, Any, Any, Any]] = []  # (fn, vr_arr, c_size_t n, val_arr)
-        self.sets: list[tuple[Any, Any, Any, Any, list[tuple[int, Any, int]]]] = []
+        # (fn, vr_arr, c_size_t n, val_arr, getter, source buffer): val[:] = getter(buffer)
+        self.sets: list[tuple[Any, Any, Any, Any, Any, Any]] = []
         self.comp = None  # c_void_p of the fmi2Component
         self.do_step = None
         self.h_c = None  # c_double step [s]
+        # the same calls for the C loop (cosim.cloop): raw function addresses, value
+        # references, kinds, buffer offsets / source slots
+        self.c_gets: list[tuple[int, Any, int, int, int]] = []  # (fn, vr, n, kind, off)
+        self.c_sets: list[tuple[int, Any, int, int, list[int]]] = []  # (fn, vr, n, kind, src)
+        self.c_step = 0
 
 
 class _Layout:
@@ -213,7 +226,6 @@ def _interrupted(signum: int, t: float) -> str:
 
 def _load(system: System, instances, sink, layout: _Layout, options: RunOptions) -> None:
     """Extract, instantiate (logging on, own logger) and resolve the calls of each FMU."""
-    from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
@@ -221,7 +233,7 @@ def _load(system: System, instances, sink, layout: _Layout, options: RunOptions)
         inst = instances[c.role]
         itf = inst.itf
         with shielded():  # the folder is made, then named: keep the two together
-            inst.unzipdir = extract(str(itf.path))
+            inst.unzipdir, inst.owned = _unzip(itf.path)
         fmi3 = itf.fmi_version == "3.0"
         inst.fmu = (FMU3Slave if fmi3 else FMU2Slave)(
             guid=itf.guid, unzipDirectory=inst.unzipdir,
@@ -301,15 +313,28 @@ def _schedule(system: System, instances) -> list[list]:
 
 def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: RunOptions,
           n_ticks: int):
-    """The tick loop; returns (status, reason, stop signal)."""
+    """The tick loop; returns (status, reason, stop signal). In C (`cosim.cloop`) where
+    the library can be had, else in Python: the same calls in the same order."""
     stops = StopChecker(options.stop, layout.locate, system.tick_ns)
-    finite = options.check_finite
     rbuf = layout.rbuf
     hit = stops.check() if stops else None
-    if hit is None and finite and not math.isfinite(float(rbuf.sum())):
+    if hit is None and options.check_finite and not math.isfinite(float(rbuf.sum())):
         hit = -1
     if hit is not None:
         return _stop(hit, stops, layout, 0.0)
+    from mavigc.cosim.cloop import library
+
+    lib = library()
+    if lib is not None:
+        return _CLoop(lib, system, instances, layout, rec, options, stops).run(n_ticks)
+    return _pyloop(system, instances, layout, rec, options, n_ticks, stops)
+
+
+def _pyloop(system: System, instances, layout: _Layout, rec: _Recorder, options: RunOptions,
+            n_ticks: int, stops: StopChecker):
+    """The tick loop in Python (no C compiler, or MAV_IGC_LOOP=python)."""
+    finite = options.check_finite
+    rbuf = layout.rbuf
     # per tick of the hyperperiod: (sets, doStep, component, step, gets) of each due FMU,
     # bound once so the loop does no attribute lookups
     schedule = [[(inst, inst.sets, inst.do_step, inst.comp, inst.h_c, inst.gets)
@@ -333,12 +358,12 @@ def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: R
             t_c = c_double(t)
             due = schedule[k % hyper]
             # set / doStep / get written out here on purpose: calling helpers cost 1-2 us
-            # of a 60 us tick (measured A/B, best of 9: 59.2 vs 61.2 us)
+            # of a 60 us tick (measured A/B, best of 9: 59.2 vs 61.2 us); an input set is
+            # one slice assignment from one itemgetter over the source buffer
             if jacobi:
                 for inst, sets, _do, comp, _h, _gets in due:  # all inputs from the start
-                    for fn, vr, n, val, plan in sets:        # of the tick's outputs
-                        for d, src, s in plan:
-                            val[d] = src[s]
+                    for fn, vr, n, val, pick, src in sets:   # of the tick's outputs
+                        val[:] = pick(src)
                         st = fn(comp, vr, n, val)
                         if st:
                             _status_fail(inst, st, "set inputs", t, warn_stops)
@@ -353,9 +378,8 @@ def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: R
                             _status_fail(inst, st, "get outputs", t, warn_stops)
             else:
                 for inst, sets, do_step, comp, h_c, gets in due:
-                    for fn, vr, n, val, plan in sets:
-                        for d, src, s in plan:
-                            val[d] = src[s]
+                    for fn, vr, n, val, pick, src in sets:
+                        val[:] = pick(src)
                         st = fn(comp, vr, n, val)
                         if st:
                             _status_fail(inst, st, "set inputs", t, warn_stops)
@@ -372,7 +396,10 @@ def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: R
             rows_i[j] = ibuf
             rec.last = k
             hit = check() if check is not None else None
-            if hit is None and finite and not math.isfinite(float(rbuf.sum())):
+            # the sum is non-finite when a value is (numpy's sum of 40 floats: 1.6 us,
+            # Python's sum over the ctypes view 4.6); a finite sum that overflowed is not
+            if (hit is None and finite and not math.isfinite(float(rbuf.sum()))
+                    and not np.isfinite(rbuf).all()):
                 hit = -1
             if hit is not None:
                 return _stop(hit, stops, layout, k * tick_ns / NS_PER_S)
@@ -382,6 +409,133 @@ def _loop(system: System, instances, layout: _Layout, rec: _Recorder, options: R
         if bar is not None:
             bar.close()
     return "complete", f"duration {options.duration} s reached", None
+
+
+class _CLoop:
+    """The tick loop in C (c/mavloop.c through `cosim.cloop`): the instances' calls
+    described once in its structures, then ticks run in chunks so that a deferred
+    Ctrl-C (`PENDING`), the progress bar and Python's signal handlers run in between
+    (one chunk: at most `CHUNK` ticks, a few ms)."""
+
+    CHUNK = 512
+
+    def __init__(self, lib, system: System, instances, layout: _Layout, rec: _Recorder,
+                 options: RunOptions, stops: StopChecker):
+        from mavigc.cosim import cloop as cl
+
+        self.lib, self.cl, self.system, self.layout, self.rec = lib, cl, system, layout, rec
+        self.options, self.stops = options, stops
+        keep = self.keep = []  # every ctypes object the structures point into
+
+        def arr(ctype, values):
+            a = (ctype * max(1, len(values)))(*values)
+            keep.append(a)
+            return ctypes.addressof(a)
+
+        roles = list(system.order)
+        self.insts = [instances[r] for r in roles]
+        units = (cl.MavUnit * len(roles))()
+        keep.append(units)
+        for u, inst in zip(units, self.insts, strict=True):
+            u.comp = inst.comp.value
+            u.do_step = inst.c_step
+            u.h = inst.h
+            u.fmi3 = inst.itf.fmi_version == "3.0"
+            u.n_sets, u.n_gets = len(inst.c_sets), len(inst.c_gets)
+            for j, (fn, vr, n, kind, src) in enumerate(inst.c_sets):
+                c = u.sets[j]
+                c.fn, c.vr, c.n, c.kind = fn, ctypes.addressof(vr), n, kind
+                c.src = arr(ctypes.c_int32, src)
+                vt = (ctypes.c_bool if u.fmi3 and kind == cl.KIND_BOOL else
+                      ctypes.c_double if kind == cl.KIND_REAL else ctypes.c_int32)
+                c.val = arr(vt, [0] * n)
+            for j, (fn, vr, n, kind, off) in enumerate(inst.c_gets):
+                c = u.gets[j]
+                c.fn, c.vr, c.n, c.kind, c.off = fn, ctypes.addressof(vr), n, kind, off
+                if u.fmi3 and kind == cl.KIND_BOOL:
+                    c.val = arr(ctypes.c_bool, [0] * n)
+        index = {id(inst): i for i, inst in enumerate(self.insts)}
+        rows = _schedule(system, instances)
+        start, idx = [0], []
+        for due in rows:
+            idx += [index[id(inst)] for inst in due]
+            start.append(len(idx))
+        L = self.L = cl.MavLoop()
+        L.n_units, L.units, L.jacobi = len(roles), ctypes.addressof(units), \
+            system.scheme == "jacobi"
+        L.hyper, L.sched_start, L.sched_idx = len(rows), arr(ctypes.c_int32, start), \
+            arr(ctypes.c_int32, idx)
+        L.tick_ns = system.tick_ns
+        L.rbuf, L.ibuf = ctypes.addressof(layout.rbuf_c), ctypes.addressof(layout.ibuf_c)
+        L.nr, L.ni = len(layout.rbuf), len(layout.ibuf)
+        for a in (rec.rows_r, rec.rows_i):
+            assert a.flags.c_contiguous
+        L.rows_r, L.rows_i = rec.rows_r.ctypes.data, rec.rows_i.ctypes.data
+        L.record = rec.record
+        checks = stops._checks if stops else []
+        kinds, where, ops, values, holds = [], [], [], [], []
+        op_code = {"<": 0, "<=": 1, ">": 2, ">=": 3, "true": 4}
+        for s, buf, i, hold, _op, value in checks:
+            kinds.append(0 if buf is layout.rbuf_c else 1)
+            where.append(i)
+            ops.append(op_code[s.op])
+            values.append(float(value))
+            holds.append(hold)
+        self.held = (ctypes.c_int64 * max(1, len(checks)))(*(stops._held if stops else []))
+        keep.append(self.held)
+        L.n_stops = len(checks)
+        L.stop_kind, L.stop_idx = arr(ctypes.c_int32, kinds), arr(ctypes.c_int32, where)
+        L.stop_op, L.stop_value = arr(ctypes.c_int32, ops), arr(ctypes.c_double, values)
+        L.stop_hold, L.stop_held = arr(ctypes.c_int64, holds), ctypes.addressof(self.held)
+        L.check_finite = bool(options.check_finite)
+        L.stop_on_warning = bool(options.stop_on_warning)
+        self.units = units
+
+    def run(self, n_ticks: int):
+        cl, L, rec, layout = self.cl, self.L, self.rec, self.layout
+        tick_ns = self.system.tick_ns
+        bar, every = _progress(self.options, n_ticks)
+        fn = self.lib.mav_loop
+        ref = ctypes.byref(L)
+        k_out = ctypes.c_int64(0)
+        k_ref = ctypes.byref(k_out)
+        pending = PENDING
+        k = 0
+        rc = cl.DONE
+        try:
+            while k < n_ticks:
+                if pending[0]:
+                    return "interrupted", "", None
+                k1 = min(n_ticks, k + self.CHUNK)
+                rc = fn(ref, k, k1, k_ref)
+                done = k_out.value
+                if bar is not None:
+                    bar.update(done - k)
+                k = done
+                rec.last = k
+                if rc != cl.DONE:
+                    break
+        finally:
+            for u, inst in zip(self.units, self.insts, strict=True):
+                inst.worst = max(inst.worst, u.worst)
+            if self.stops:
+                self.stops._held[:] = list(self.held)[:len(self.stops._held)]
+            if bar is not None:
+                bar.close()
+        t = k * tick_ns / NS_PER_S
+        if rc == cl.DONE:
+            return "complete", f"duration {self.options.duration} s reached", None
+        if rc == cl.STOP:
+            return _stop(L.hit, self.stops, layout, t)
+        if rc == cl.NONFINITE:
+            return _stop(-1, self.stops, layout, t)
+        inst = self.insts[L.fail_unit]
+        if rc == cl.TERMINATE:
+            raise _StepFailure(inst.role, "fmi3DoStep returned terminateSimulation = true "
+                                          f"at t={t:g} s (the FMU ends the simulation)",
+                               L.fail_status)
+        _status_fail(inst, L.fail_status, cl.WHAT[L.fail_what], t, self.options.stop_on_warning)
+        raise AssertionError("unreachable: a failing status")  # pragma: no cover
 
 
 def _progress(options: RunOptions, n_ticks: int):
@@ -467,18 +621,15 @@ def _raw(inst: _Instance, name: str):
     return fn
 
 
-def _fmi3_calls(inst: _Instance) -> dict[str, Any]:
+def _fmi3_calls(inst: _Instance, raw: dict[str, Any]) -> dict[str, Any]:
     """FMI 3.0's calls in the FMI 2.0 shapes the loop uses: get/set(comp, vr, n, val) with
     nValues = n added, Booleans through a C bool array, doStep(comp, t, h, noSet) with its
     four answers (terminateSimulation = true ends the run)."""
-    raw = {k: _raw(inst, f"fmi3{k}") for k in (
-        "GetFloat64", "GetInt32", "GetBoolean", "SetFloat64", "SetInt32", "SetBoolean",
-        "DoStep")}
 
     def values(f):
         return lambda comp, vr, n, val: f(comp, vr, n, val, n)
 
-    def get_bool(comp, vr, n, val, _f=raw["GetBoolean"]):
+    def get_bool(comp, vr, n, val, _f=raw["fmi3GetBoolean"]):
         tmp = (ctypes.c_bool * n.value)()
         st = _f(comp, vr, n, tmp, n)
         for i in range(n.value):
@@ -490,7 +641,7 @@ def _fmi3_calls(inst: _Instance) -> dict[str, Any]:
     answers = (*(ctypes.byref(f) for f in flags), ctypes.byref(last))
     yes = ctypes.c_bool(True)
 
-    def do_step(comp, t, h, _noset, _f=raw["DoStep"], _a=answers, _term=flags[1]):
+    def do_step(comp, t, h, _noset, _f=raw["fmi3DoStep"], _a=answers, _term=flags[1]):
         st = _f(comp, t, h, yes, *_a)
         if _term.value and st <= 1:
             raise _StepFailure(inst.role, "fmi3DoStep returned terminateSimulation = true "
@@ -498,20 +649,42 @@ def _fmi3_calls(inst: _Instance) -> dict[str, Any]:
                                st)
         return st
 
-    return {"fmi2GetReal": values(raw["GetFloat64"]), "fmi2GetInteger": values(raw["GetInt32"]),
-            "fmi2GetBoolean": get_bool, "fmi2SetReal": values(raw["SetFloat64"]),
-            "fmi2SetInteger": values(raw["SetInt32"]), "fmi2SetBoolean": values(raw["SetBoolean"]),
-            "fmi2DoStep": do_step}
+    return {"fmi2GetReal": values(raw["fmi3GetFloat64"]),
+            "fmi2GetInteger": values(raw["fmi3GetInt32"]), "fmi2GetBoolean": get_bool,
+            "fmi2SetReal": values(raw["fmi3SetFloat64"]),
+            "fmi2SetInteger": values(raw["fmi3SetInt32"]),
+            "fmi2SetBoolean": values(raw["fmi3SetBoolean"]), "fmi2DoStep": do_step}
+
+
+_FMI2_NAMES = ("GetReal", "GetInteger", "GetBoolean", "SetReal", "SetInteger", "SetBoolean",
+               "DoStep")
+_FMI3_NAMES = {"GetReal": "GetFloat64", "GetInteger": "GetInt32", "GetBoolean": "GetBoolean",
+               "SetReal": "SetFloat64", "SetInteger": "SetInt32", "SetBoolean": "SetBoolean",
+               "DoStep": "DoStep"}
+_KIND = {"Real": 0, "Integer": 1, "Boolean": 2}  # cosim.cloop KIND_*
+
+
+def _picker(idx: list[int]):
+    """A function of a buffer giving its values at `idx` as a tuple (one C call)."""
+    if len(idx) == 1:
+        i = idx[0]
+        return lambda buf: (buf[i],)
+    return itemgetter(*idx)
 
 
 def _resolve_calls(inst: _Instance, system: System, layout: _Layout) -> None:
-    """Pre-resolve value references and build ctypes arrays for gets and sets."""
+    """Pre-resolve value references and build ctypes arrays for gets and sets, once per
+    run: one set per connected input type and one get per output type, per component;
+    the same calls described for the C loop (raw function addresses)."""
     fmi3 = inst.itf.fmi_version == "3.0"
-    fns = _fmi3_calls(inst) if fmi3 else {name: _raw(inst, name) for name in (
-        "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger",
-        "fmi2SetBoolean", "fmi2DoStep")}
+    raw = {n: _raw(inst, ("fmi3" + _FMI3_NAMES[n]) if fmi3 else "fmi2" + n)
+           for n in _FMI2_NAMES}
+    addr = {n: ctypes.cast(f, ctypes.c_void_p).value for n, f in raw.items()}
+    fns = _fmi3_calls(inst, {"fmi3" + _FMI3_NAMES[n]: f for n, f in raw.items()}) if fmi3 \
+        else {"fmi2" + n: f for n, f in raw.items()}
     inst.comp = ctypes.c_void_p(inst.fmu.component)
     inst.do_step = fns["fmi2DoStep"]
+    inst.c_step = addr["DoStep"]
     inst.h_c = ctypes.c_double(inst.h)
     role, itf = inst.role, inst.itf
     bufs = {"Real": (layout.real_idx, layout.rbuf_c), "Integer": (layout.int_idx, layout.ibuf_c),
@@ -526,6 +699,7 @@ def _resolve_calls(inst: _Instance, system: System, layout: _Layout) -> None:
         vr = (ctypes.c_uint * len(outs))(*[v.vr for v in outs])
         val = (_CT[typ] * len(outs)).from_buffer(buf_c, idx[0] * ctypes.sizeof(_CT[typ]))
         inst.gets.append((fns[f"fmi2Get{typ}"], vr, ctypes.c_size_t(len(outs)), val))
+        inst.c_gets.append((addr[f"Get{typ}"], vr, len(outs), _KIND[typ], idx[0]))
     for typ, (buf_idx, buf_c) in bufs.items():
         cons = [con for con in system.connections if con.to_role == role
                 and itf.variables[con.to_var].type == typ]
@@ -533,8 +707,10 @@ def _resolve_calls(inst: _Instance, system: System, layout: _Layout) -> None:
             continue
         vr = (ctypes.c_uint * len(cons))(*[itf.variables[c.to_var].vr for c in cons])
         val = ((ctypes.c_bool if fmi3 and typ == "Boolean" else _CT[typ]) * len(cons))()
-        plan = [(d, buf_c, buf_idx[f"{c.from_role}.{c.from_var}"]) for d, c in enumerate(cons)]
-        inst.sets.append((fns[f"fmi2Set{typ}"], vr, ctypes.c_size_t(len(cons)), val, plan))
+        src = [buf_idx[f"{c.from_role}.{c.from_var}"] for c in cons]
+        inst.sets.append((fns[f"fmi2Set{typ}"], vr, ctypes.c_size_t(len(cons)), val,
+                          _picker(src), buf_c))
+        inst.c_sets.append((addr[f"Set{typ}"], vr, len(cons), _KIND[typ], src))
 
 
 def _status_fail(inst: _Instance, st: int, what: str, t: float, stop_on_warning: bool) -> None:
@@ -557,12 +733,82 @@ def _get_outputs(inst: _Instance, t: float) -> None:
 def _set_inputs(inst: _Instance, t: float) -> None:
     """Copy the connected outputs into `inst`'s inputs (one call per type), during
     initialisation; the tick loop inlines the same code."""
-    for fn, vr, n, val, plan in inst.sets:
-        for d, src, s in plan:
-            val[d] = src[s]
+    for fn, vr, n, val, pick, src in inst.sets:
+        val[:] = pick(src)
         st = fn(inst.comp, vr, n, val)
         if st:
             _status_fail(inst, st, "set inputs", t, False)
+
+
+# ---------------------------------------------------------------------------- extraction
+#: inside `fmu_cache()`: content digest -> the folder it was extracted to (None: outside)
+_CACHE: dict[str, str] | None = None
+_CACHE_DEPTH = [0]
+_DIGESTS: dict[tuple, str] = {}  # (path, size, mtime_ns, inode) -> sha256 of the bytes
+#: what a host needs of an FMU at run time; sources/ and documentation/ are not extracted
+_SKIP = ("sources/", "documentation/")
+
+
+@contextlib.contextmanager
+def fmu_cache():
+    """Inside the block, each FMU is extracted once (keyed by the SHA-256 of its bytes)
+    and its folder reused by every run that loads it (a campaign helper, the bench);
+    the folders are removed when the outermost block ends. Outside, every run extracts
+    its FMUs into fresh folders and removes them at its end (as a one-run command must:
+    nothing is left in TMPDIR)."""
+    global _CACHE
+    if _CACHE_DEPTH[0] == 0:
+        _CACHE = {}
+    _CACHE_DEPTH[0] += 1
+    try:
+        yield
+    finally:
+        _CACHE_DEPTH[0] -= 1
+        if _CACHE_DEPTH[0] == 0:
+            folders, _CACHE = list((_CACHE or {}).values()), None
+            with shielded():
+                for d in folders:
+                    shutil.rmtree(d, ignore_errors=True)
+
+
+def _digest(path) -> str:
+    st = os.stat(path)
+    key = (str(path), st.st_size, st.st_mtime_ns, st.st_ino)
+    d = _DIGESTS.get(key)
+    if d is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        d = _DIGESTS[key] = h.hexdigest()
+    return d
+
+
+def _extract(path) -> str:
+    """The FMU's binaries, resources and modelDescription.xml in a fresh folder (the
+    sources and documentation are not needed to run it: fewer files to write and
+    remove, 3-4 ms a folder on this machine's disk)."""
+    folder = tempfile.mkdtemp(prefix="mav-igc-fmu-")
+    try:
+        with zipfile.ZipFile(path) as z:
+            for info in z.infolist():
+                if not info.filename.startswith(_SKIP):
+                    z.extract(info, folder)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    return folder
+
+
+def _unzip(path) -> tuple[str, bool]:
+    """(the folder of the extracted FMU, whether the run owns it and removes it)."""
+    if _CACHE is None:
+        return _extract(path), True
+    d = _digest(path)
+    folder = _CACHE.get(d)
+    if folder is None or not os.path.isdir(folder):
+        folder = _CACHE[d] = _extract(path)
+    return folder, False
 
 
 def _cleanup(instances) -> None:
@@ -580,5 +826,5 @@ def _cleanup(instances) -> None:
         except Exception as exc:
             log.warning("component '%s': cleanup failed: %s", inst.role, exc)
         finally:
-            if inst.unzipdir:
+            if inst.unzipdir and inst.owned:
                 shutil.rmtree(inst.unzipdir, ignore_errors=True)

@@ -30,7 +30,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -242,16 +242,31 @@ def read_interface(path: Path | str, validate: bool = True) -> Interface:
     naming the file and the problems. Plain pythonfmu 0.7.0 FMUs fail it (no
     InitialUnknowns); FMUs built on `mavigc.fmi.base` pass.
     """
-    from fmpy import read_model_description
-    from fmpy.model_description import ValidationError
-
     path = Path(path)
     try:
         if not path.is_file():
             what = "is a folder, expected an .fmu file" if path.is_dir() else "FMU file not found"
             raise FmuLoadError(f"{path}: {what}")
+        st = path.stat()
+        key = (str(path.resolve()), st.st_size, st.st_mtime_ns, st.st_ino, bool(validate))
     except OSError as exc:  # a name too long for the file system
         raise FmuLoadError(f"{_show(path)}: {exc.strerror or exc}") from None
+    known = _INTERFACES.get(key)
+    if known is None:
+        known = _INTERFACES[key] = _read_interface(path, validate)
+    return known if known.path == path else replace(known, path=path)
+
+
+#: (resolved path, size, mtime, inode, validate) -> Interface: an FMU file read once per
+#: process (a campaign helper flies the same FMUs hundreds of times; the XSD validation
+#: and the parse cost 5-20 ms each)
+_INTERFACES: dict[tuple, Interface] = {}
+
+
+def _read_interface(path: Path, validate: bool) -> Interface:
+    from fmpy import read_model_description
+    from fmpy.model_description import ValidationError
+
     names = _archive_names(path)
     try:
         md = read_model_description(str(path), validate=validate)
