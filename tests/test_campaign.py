@@ -179,7 +179,10 @@ def test_fmu_runner_refuses_effectiveness(tmp_path):
     with pytest.raises(CampaignError, match="plant_scaling.rudder_effectiveness"):
         load_campaign(path, check_runs=False)
     direct = _campaign(tmp_path, "[plant_scaling]\nrudder_effectiveness = 1.1", "d.toml")
-    assert load_campaign(direct, check_runs=False).runner == "direct"
+    from mavigc.mission.campaign.spec import default_runner
+
+    # the default runner (native where a C compiler is, else direct) takes effectiveness
+    assert load_campaign(direct, check_runs=False).runner == default_runner()
     with pytest.raises(CampaignError, match="plant_scaling.rudder_effectiveness"):
         load_campaign(direct, check_runs=False, runner="fmu")  # --runner fmu
 

@@ -71,6 +71,7 @@ class _Instance:
         self.period = period
         self.unzipdir: str | None = None
         self.owned = False  # the unzip folder is this run's (not the process cache's)
+        self.slave_key = None  # inside fmu_cache: where its fmpy slave goes back for reuse
         self.fmu = None
         self.worst = 0  # worst status seen
         self.initialized = False
@@ -235,10 +236,15 @@ def _load(system: System, instances, sink, layout: _Layout, options: RunOptions)
         with shielded():  # the folder is made, then named: keep the two together
             inst.unzipdir, inst.owned = _unzip(itf.path)
         fmi3 = itf.fmi_version == "3.0"
-        inst.fmu = (FMU3Slave if fmi3 else FMU2Slave)(
-            guid=itf.guid, unzipDirectory=inst.unzipdir,
-            modelIdentifier=itf.model_identifier, instanceName=c.role,
-            fmiCallLogger=options.fmi_call_logger)
+        key = (inst.unzipdir, itf.guid, itf.model_identifier, c.role, fmi3)
+        slaves = _SLAVES if (not inst.owned and options.fmi_call_logger is None) else None
+        inst.fmu = slaves.pop(key, None) if slaves is not None else None
+        if inst.fmu is None:  # fmpy's constructor loads the library, wraps every function
+            inst.fmu = (FMU3Slave if fmi3 else FMU2Slave)(  # (about 4 ms)
+                guid=itf.guid, unzipDirectory=inst.unzipdir,
+                modelIdentifier=itf.model_identifier, instanceName=c.role,
+                fmiCallLogger=options.fmi_call_logger)
+        inst.slave_key = key if slaves is not None else None
         _make_callbacks(inst, sink, instances)
         try:
             if fmi3:
@@ -745,6 +751,8 @@ def _set_inputs(inst: _Instance, t: float) -> None:
 _CACHE: dict[str, str] | None = None
 _CACHE_DEPTH = [0]
 _DIGESTS: dict[tuple, str] = {}  # (path, size, mtime_ns, inode) -> sha256 of the bytes
+#: inside `fmu_cache()`: fmpy slaves whose instance was freed, their library still loaded
+_SLAVES: dict[tuple, Any] = {}
 #: what a host needs of an FMU at run time; sources/ and documentation/ are not extracted
 _SKIP = ("sources/", "documentation/")
 
@@ -766,7 +774,14 @@ def fmu_cache():
         _CACHE_DEPTH[0] -= 1
         if _CACHE_DEPTH[0] == 0:
             folders, _CACHE = list((_CACHE or {}).values()), None
+            slaves = list(_SLAVES.values())
+            _SLAVES.clear()
             with shielded():
+                for fmu in slaves:
+                    try:
+                        fmu.freeLibrary()
+                    except Exception as exc:  # pragma: no cover - a library that will not go
+                        log.warning("freeing %s failed: %s", fmu.modelIdentifier, exc)
                 for d in folders:
                     shutil.rmtree(d, ignore_errors=True)
 
@@ -822,7 +837,13 @@ def _cleanup(instances) -> None:
                     except Exception as exc:
                         log.warning("component '%s': terminate failed: %s", inst.role, exc)
                 if inst.worst < 4:
-                    fmu.freeInstance()
+                    if inst.slave_key is not None and _CACHE is not None:
+                        # the library stays loaded for the next run in the cache
+                        (fmu.fmi3FreeInstance if inst.itf.fmi_version == "3.0"
+                         else fmu.fmi2FreeInstance)(fmu.component)
+                        _SLAVES[inst.slave_key] = fmu
+                    else:
+                        fmu.freeInstance()
         except Exception as exc:
             log.warning("component '%s': cleanup failed: %s", inst.role, exc)
         finally:

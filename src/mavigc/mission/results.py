@@ -103,7 +103,11 @@ def _attribute_events(out: list[dict], t, idx, counters) -> None:
     "advance" (the index moved more than the closing events explain). A waypoint missed
     and reached later is "reached" with "late": true (Algorithm I keeps trying)."""
     n = len(out)
-    for k in range(1, len(t)):
+    # only the ticks where a counter moved do anything (the others leave `out` as it is)
+    moved = np.zeros(max(0, len(t) - 1), dtype=bool)
+    for c, _ in counters:
+        moved |= np.diff(c) != 0
+    for k in (np.flatnonzero(moved) + 1).tolist():
         nxt = int(idx[k - 1])
         d = {label: int(c[k] - c[k - 1]) for c, label in counters}
         extra = int(idx[k]) - nxt - d["reached"] - d["infeasible"]

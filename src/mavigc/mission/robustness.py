@@ -113,6 +113,9 @@ class Case:
     gains: tuple = ()  # (igc gain file, roll-hold gain file) to fly instead of the packaged
     controller: dict | None = None  # the [controller] section to fly instead (a packaged
     # component: `mission.controllers.Choice.section`); None: the scenario's own
+    runner: str = "native"  # "native": the native FMUs where they fly the case (no extra
+    # delay, no effectiveness, every role native: `mission.native.fly`), else in process;
+    # "direct": in process always. The flights are the same to the bit.
 
 
 @dataclass
@@ -169,9 +172,16 @@ def fly(case: Case) -> Flight:
         ctl.setdefault("parameters", {})["rollhold_gain_file"] = str(case.gains[1])
     try:
         scenario = load_scenario(case.path, check_fmus=False, data=doc)
-        steppers = _steppers(case, scenario.component("controller").component)
-        run = run_direct(scenario, steppers=steppers or None, scheme=case.scheme,
-                         record=True)
+        run = None
+        if case.runner == "native" and not case.perturbation.delay:
+            from mavigc.mission.native import fly as fly_native
+
+            run = fly_native(replace(scenario, scheme=case.scheme),
+                             dict(case.perturbation.factors))
+        if run is None:
+            steppers = _steppers(case, scenario.component("controller").component)
+            run = run_direct(scenario, steppers=steppers or None, scheme=case.scheme,
+                             record=True)
     except (InputError, FloatingPointError) as exc:
         return Flight(case.mission, case.scheme, case.perturbation.name, "error", str(exc),
                       0.0)

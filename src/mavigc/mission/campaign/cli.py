@@ -1,5 +1,5 @@
 """`mav-igc campaign CAMPAIGN.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
-[--resume] [--runs N] [--runner direct|fmu] [--quiet] [--timeseries] [--no-plots]`.
+[--resume] [--runs N] [--runner native|direct|fmu] [--quiet] [--timeseries] [--no-plots]`.
 
 Exit codes: 0 every run finished (whatever their outcomes: they are in the table), 2 bad
 input (one line naming the file and key; nothing written), 130 interrupted by Ctrl-C
@@ -31,9 +31,10 @@ def add_arguments_campaign(p: argparse.ArgumentParser) -> None:
                    help="no progress (no bar, no start and end lines) and no summary line")
     p.add_argument("--timeseries", action="store_true",
                    help="also write every run's time series (timeseries/run-NNNNNN.csv)")
-    p.add_argument("--runner", choices=("direct", "fmu"), default=None,
-                   help="override the file's runner: direct (in process, default) or fmu "
-                        "(every run through the FMUs and fmpy)")
+    p.add_argument("--runner", choices=("direct", "fmu", "native"), default=None,
+                   help="override the file's runner: native (the native C FMUs through the "
+                        "C tick loop; the default where a C compiler is found), direct (in "
+                        "process) or fmu (every run through the FMUs and fmpy)")
     p.add_argument("--runs", type=int, default=None, metavar="N",
                    help="only the first N runs of the plan (a multiple of its grid cells; "
                         "the rows are those of the full campaign); --resume with a larger N "

@@ -246,7 +246,7 @@ def run_campaign(campaign: Campaign, out: Path | str | None = None, *, workers: 
                  f"{min(n_workers, max(1, len(todo)))} local worker(s)")
         ui.say(f"campaign {campaign.name}: {len(todo)} of {campaign.runs} runs to do"
                + (f" ({len(done)} done already)" if done else "")
-               + f", runner {campaign.runner}, on {where}; results in {out_dir}/")
+               + f", runner {campaign.runner_label()}, on {where}; results in {out_dir}/")
         bar = ui.stage("runs", total=campaign.runs, unit="run", initial=len(done))
         bar.advance(0, failures=failures)
         tasks = (campaign.task(campaign.run(i), timeseries) for i in todo)

@@ -38,7 +38,16 @@ __all__ = ["CampaignError", "Distribution", "Dispersion", "Campaign", "RunSpec",
            "MAX_TIMEOUT"]
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid", "integers", "seed", "constant")
-RUNNERS = ("direct", "fmu")
+RUNNERS = ("direct", "fmu", "native")
+
+
+def default_runner() -> str:
+    """"native" where the native FMUs can be built (a C compiler), else "direct"."""
+    from mavigc.mission.native import available
+
+    return "native" if available() else "direct"
+
+
 _TOP_KEYS = {"name", "description", "scenarios", "runs", "seed", "runner", "timeout",
              "dispersions", "plant_scaling", "wind", "output"}
 _DIST_KEYS = {"uniform": {"low", "high"}, "normal": {"mean", "std", "low", "high"},
@@ -400,6 +409,25 @@ class Campaign:
             _check_runs(longer, err, check_factors, start=self.runs)
         return longer
 
+    def runner_label(self) -> str:
+        """The runner, and where the native runner flies in process instead (and why)."""
+        if self.runner != "native":
+            return self.runner
+        from mavigc.mission.native import plan
+
+        why = set()
+        for b in self.scenarios:
+            try:
+                why.add(plan(load_scenario(b.path, check_fmus=False, data=b.raw)).why)
+            except InputError:
+                continue
+        if set(self.plant_factors(self.run(0))) & {"elevator_effectiveness",
+                                                   "rudder_effectiveness",
+                                                   "thrust_effectiveness"}:
+            why.add("control effectiveness scales the in-process plant")
+        why.discard("")
+        return "native" + (f" (in process: {'; '.join(sorted(why))})" if why else "")
+
     def identity(self) -> dict[str, Any]:
         """What --resume compares: the same files, seed and runner (the run count may
         differ: the runs are a prefix of one plan, so a resume can extend a campaign)."""
@@ -487,7 +515,9 @@ def _header(raw: dict, err, runner: str | None):
     seed = raw.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise err("seed", f"expected an integer >= 0, got {_show(seed)}")
-    runner = raw.get("runner", "direct") if runner is None else runner
+    if runner is None:
+        runner = raw.get("runner", None)
+        runner = default_runner() if runner is None else runner
     if runner not in RUNNERS:
         raise err("runner", f"expected one of {', '.join(RUNNERS)}, got {_show(runner)}")
     timeout = raw.get("timeout", 600.0)
@@ -673,7 +703,13 @@ def _check_runs(camp: Campaign, err, check_factors, start: int = 0) -> None:
                 (k, type(v).__name__, v if not _num(v) else None)
                 for k, v in spec.values.items() if by_column[k].kind == "key"))
             if shape not in built:
-                build_system(sc, direct=camp.runner == "direct")
+                # native: checked as in process (it flies the same components, and in
+                # process where a role has no native build); its FMUs built here, once
+                build_system(sc, direct=camp.runner != "fmu")
+                if camp.runner == "native":
+                    from mavigc.mission.native import plan
+
+                    plan(sc)
                 built.add(shape)
         except InputError as exc:
             raise err(_culprit(camp, str(exc)), f"run {i}: {exc}") from None

@@ -181,6 +181,9 @@ def run_task(task: dict) -> tuple[dict[str, Any], dict | None]:
         doc = task["doc"]
         factors = task["plant_factors"]
         direct = task["runner"] == "direct"
+        native = None
+        if task["runner"] == "native":  # the native FMUs where they fly the run, else direct
+            native, direct = _native_plan(task)
         gain_file = str(doc.get("controller", {}).get("gain_file", ""))
         if factors and not direct:  # the FMU reads a file: the run's own, full precision
             tmp = tempfile.mkdtemp(prefix="mav-igc-run-")
@@ -188,7 +191,8 @@ def run_task(task: dict) -> tuple[dict[str, Any], dict | None]:
             target = Path(tmp) / "plant.toml"
             target.write_text(dump_doc(scaled_doc(pf, factors)), encoding="utf-8")
             set_key(doc, "plant.parameters.param_file", str(target))
-        scenario = load_scenario(task["scenario_path"], check_fmus=not direct, data=doc)
+        scenario = load_scenario(task["scenario_path"],
+                                 check_fmus=not direct and native is None, data=doc)
         gain_file = str(scenario.component("controller").parameters.get("gain_file",
                                                                           gain_file))
         if direct:
@@ -199,6 +203,10 @@ def run_task(task: dict) -> tuple[dict[str, Any], dict | None]:
             run = run_direct(scenario, steppers=steppers)
             result, summary = run.result, run.summary
         else:
+            if native is not None:
+                from mavigc.mission.native import native_scenario
+
+                scenario = native_scenario(scenario, native)
             system, options = build_system(scenario)
             result = run_system(system, options)
             summary = summarize(result, scenario.name, scenario.waypoints)
@@ -222,6 +230,20 @@ def run_task(task: dict) -> tuple[dict[str, Any], dict | None]:
             shutil.rmtree(tmp, ignore_errors=True)
     row["wall_time_s"] = time.perf_counter() - t0
     return row, series
+
+
+def _native_plan(task: dict) -> tuple[dict | None, bool]:
+    """(role -> native FMU, or None; whether the run flies in process) for a native run:
+    in process when a role has no native build (`mission.native.plan`) or a scaling
+    needs the in-process plant (control effectiveness); the rows are the same."""
+    from mavigc.mission.campaign.plantscale import EFFECTIVENESS
+    from mavigc.mission.native import plan
+    from mavigc.mission.scenario import load_scenario
+
+    if set(task["plant_factors"]) & set(EFFECTIVENESS):
+        return None, True
+    p = plan(load_scenario(task["scenario_path"], check_fmus=False, data=task["doc"]))
+    return p.fmus, p.fmus is None
 
 
 # ---- the helper subprocess ------------------------------------------------------------
@@ -270,16 +292,18 @@ def _serve() -> int:
     # warm up: the imports and the plant kernel (compiled on first use into the cache)
     from mavigc.components.plant.integrate import uses_kernel
     from mavigc.components.plant.params import load_params
+    from mavigc.cosim.engine import fmu_cache
     from mavigc.mission.run import run_direct  # noqa: F401
 
     uses_kernel(load_params())
     os.write(out, _HEADER.pack(len(_READY)) + _READY)
-    while True:
-        try:
-            task = _recv(inp)
-        except EOFError:
-            break
-        _send(out, run_task(task))
+    with fmu_cache():  # each FMU extracted once per helper (its TMPDIR goes with it)
+        while True:
+            try:
+                task = _recv(inp)
+            except EOFError:
+                break
+            _send(out, run_task(task))
     return 0
 
 
