@@ -64,6 +64,7 @@ test-fast: $(STAMP)
 
 bench: $(STAMP) fmus
 	@echo "make: every benchmark (4 min measured on 2 idle cores, 15.5 on busy ones; progress on stderr, the table on stdout)"
+	@$(PY) -c "import jsbsim" 2>/dev/null || { echo "make: installing jsbsim (the bench extra: JSBSim's c172x, the peer workload)"; $(PY) -m pip install --quiet jsbsim || echo "make bench: jsbsim cannot be installed here; the JSBSim rows are skipped"; }
 	$(PY) -m benchmarks.run
 
 lint: $(STAMP)

@@ -32,9 +32,9 @@ CAMPAIGN = ROOT / "campaigns" / "wind.toml"
 
 
 def _one(runs: int, tmp: Path, label: str, workers: int | None = None,
-         scheduler: str | None = None, plots: bool = False) -> dict:
+         scheduler: str | None = None, plots: bool = False, runner: str = "direct") -> dict:
     cmd = [str(MAV_IGC), "campaign", str(CAMPAIGN), "--runs", str(runs), "--quiet",
-           "--out", str(tmp / label)]
+           "--out", str(tmp / label), "--runner", runner]
     if workers is not None:
         cmd += ["--workers", str(workers)]
     if scheduler is not None:
@@ -42,11 +42,12 @@ def _one(runs: int, tmp: Path, label: str, workers: int | None = None,
     if not plots:
         cmd.append("--no-plots")
     load0 = os.getloadavg()[0]
-    wall, rss, rc, err = _timed_child(cmd, ROOT)
+    wall, rss, rc, err, cpu = _timed_child(cmd, ROOT, with_cpu=True)
     summary = {}
     if rc == 0:
         summary = json.loads((tmp / label / "summary.json").read_text())
     return {"label": label, "runs": runs, "wall_s": wall, "runs_per_s": runs / wall,
+            "cpu_s": cpu, "runner": runner,
             "peak_rss_mb": rss, "exit_code": rc, "error": err if rc else "",
             "load_1min_before": load0, "load_1min_after": os.getloadavg()[0],
             "complete": summary.get("success", {}).get("complete"),
@@ -54,7 +55,7 @@ def _one(runs: int, tmp: Path, label: str, workers: int | None = None,
 
 
 def bench_campaign(rounds: int = 3, runs: int = 40, big: int | None = None,
-                   stage=None) -> dict:
+                   stage=None, native_runs: int | None = 1000) -> dict:
     """The measurements of the module doc; stage: a `mission.progress.Stage` advanced once
     per timed campaign (the warm-up counts as one)."""
 
@@ -64,17 +65,19 @@ def bench_campaign(rounds: int = 3, runs: int = 40, big: int | None = None,
 
     from distributed import LocalCluster
 
-    per: dict[str, list[dict]] = {"w1": [], "w2": [], "dask": []}
+    per: dict[str, list[dict]] = {"w1": [], "w2": [], "dask": [], "native-w2": []}
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)
         _one(2, tmp, "warmup", workers=2)  # imports, kernel cache, file cache
+        _one(2, tmp, "warmup-native", workers=2, runner="native")  # the native FMUs built
         done("warm-up")
         for r in range(rounds):
             with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                               dashboard_address=":0") as cluster:
                 kinds = [("w1", {"workers": 1}), ("w2", {"workers": 2}),
-                         ("dask", {"scheduler": cluster.scheduler_address})]
-                kinds = kinds[r % 3:] + kinds[:r % 3]
+                         ("dask", {"scheduler": cluster.scheduler_address}),
+                         ("native-w2", {"workers": 2, "runner": "native"})]
+                kinds = kinds[r % 4:] + kinds[:r % 4]
                 for label, kw in kinds:
                     per[label].append(_one(runs, tmp, f"{label}-{r}", **kw))
                     done(f"round {r + 1} {label}", per[label][-1])
@@ -83,6 +86,12 @@ def bench_campaign(rounds: int = 3, runs: int = 40, big: int | None = None,
         big_run = _one(big, tmp, "big", workers=2, plots=True) if big else None
         if big_run is not None:
             done(f"{big} runs", big_run)
+        # the issue-24 figure: the whole wind campaign on the native runner, 2 workers,
+        # plots on (the command from start to written report)
+        native_big = (_one(native_runs, tmp, "native-big", workers=2, plots=True,
+                           runner="native") if native_runs else None)
+        if native_big is not None:
+            done(f"{native_runs} native runs", native_big)
     med = {k: statistics.median(m["wall_s"] for m in v) for k, v in per.items()}
     out = {
         "campaign": str(CAMPAIGN.relative_to(ROOT)), "runs": runs, "rounds": rounds,
@@ -94,11 +103,20 @@ def bench_campaign(rounds: int = 3, runs: int = 40, big: int | None = None,
             (d["wall_s"] - b["wall_s"]) / runs for d, b in zip(per["dask"], per["w2"],
                                                                strict=True)),
         "campaign_peak_rss_mb": max(m["peak_rss_mb"] for v in per.values() for m in v),
-        "tables_equal": len(set(tables.values())) == 1 and len(tables) == 3,
+        "tables_equal": len(set(tables.values())) == 1 and len(tables) == 4,
+        "campaign_native_runs_per_s_40": runs / med["native-w2"],
+        "campaign_native_vs_direct_2": statistics.median(
+            b["wall_s"] / a["wall_s"] for a, b in zip(per["native-w2"], per["w2"],
+                                                      strict=True)),
+        "campaign_cpu_per_run_s": {k: statistics.median(m["cpu_s"] for m in v) / runs
+                                   for k, v in per.items()},
         "measurements": per,
     }
     if big_run is not None:
         out["campaign_1000"] = big_run
+    if native_big is not None:
+        out["campaign_native_big"] = native_big
+        out["campaign_native_runs_per_s"] = native_big["runs_per_s"]
     return out
 
 
@@ -131,6 +149,18 @@ def format_campaign(c: dict) -> str:
              f"  Dask overhead per run vs the local pool (2 workers): "
              f"{c['campaign_dask_overhead_per_run_s'] * 1e3:.0f} ms; tables equal: "
              f"{c['tables_equal']}; peak RSS (largest process) {c['campaign_peak_rss_mb']:.0f} MB"]
+    cpr = c.get("campaign_cpu_per_run_s", {})
+    lines.append(f"  native runner, 2 workers: {c.get('campaign_native_runs_per_s_40', 0):.2f} "
+                 f"runs/s on {c['runs']} runs ({c.get('campaign_native_vs_direct_2', 0):.1f}x "
+                 "the direct runner, paired); CPU per run (the command and its helpers): "
+                 + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in cpr.items()))
+    nb = c.get("campaign_native_big")
+    if nb:
+        lines.append(f"  {nb['runs']}-run wind campaign, native runner, 2 workers, plots on: "
+                     f"{nb['wall_s']:.1f} s ({nb['runs_per_s']:.1f} runs/s; target >= 40, "
+                     f"<= 30 s), exit {nb['exit_code']}, CPU {nb['cpu_s']:.1f} s, 1-min "
+                     f"load {nb['load_1min_before']:.1f} before / {nb['load_1min_after']:.1f}"
+                     f" after; {nb['complete']} complete")
     big = c.get("campaign_1000")
     if big:
         lines.append(f"  {big['runs']}-run campaign, 2 workers, plots on: {big['wall_s']:.0f} s "

@@ -39,7 +39,14 @@ TARGETS = {"realtime_factor": (">=", 200.0), "overhead_ratio": ("<=", 1.3),
            "native_realtime_factor": (">=", 1000.0), "native_overhead_ratio": ("<=", 1.3),
            "libcosim_ratio": (">=", 3.0), "design_s": ("<=", 300.0),
            "design_quick_s": ("<=", 30.0), "peak_rss_mb": ("<=", 300.0),
-           "campaign_1000_s": ("<=", 600.0)}
+           "campaign_1000_s": ("<=", 600.0),
+           # issue 24, on CPU time (process_time in each worker; whole processes:
+           # getrusage of the child)
+           "native_over_jsbsim_loop": (">=", 5.0), "native_over_jsbsim_process": (">=", 1.0),
+           "overhead_over_floor": ("<=", 0.10), "native_process_cpu_s": ("<=", 0.3),
+           "native_step_cpu_us": ("<=", 7.0), "native_fixed_cpu_ms": ("<=", 15.0),
+           "campaign_native_runs_per_s": (">=", 40.0), "campaign_native_1000_s": ("<=", 30.0),
+           "libcosim_native_ratio_cpu": (">=", 1.0), "libcosim_ratio_cpu": (">=", 1.0)}
 MAV_IGC = Path(sys.executable).with_name("mav-igc")
 #: what `make bench` takes, said up front (measured on the machine named below)
 EXPECTED, EXPECTED_WHEN = "about 4 min", "2026-12-16, 2 idle cores; up to 16 min at load 4-8"
@@ -73,23 +80,37 @@ def _cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def _timed_child(cmd: list[str], cwd: Path) -> tuple[float, float, int, str]:
-    """(wall s, peak RSS MB of the child, exit code, last stderr line) of one command in a
-    fresh wrapper process, so RUSAGE_CHILDREN sees that command only."""
+def _timed_child(cmd: list[str], cwd: Path, with_cpu: bool = False):
+    """(wall s, peak RSS MB of the child, exit code, last stderr line[, CPU s]) of one
+    command in a fresh wrapper process, so RUSAGE_CHILDREN sees that command only (and
+    the processes it waited for: a campaign's helpers); CPU = user + system time."""
     code = ("import resource, subprocess, sys, time, json; t = time.perf_counter(); "
             f"r = subprocess.run({cmd!r}, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,"
             " text=True); w = time.perf_counter() - t; "
             "e = (r.stderr.strip().splitlines() or [''])[-1]; "
-            "print(json.dumps([w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,"
-            " r.returncode, e]))")
+            "u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+            "print(json.dumps([w, u.ru_maxrss, r.returncode, e, u.ru_utime + u.ru_stime]))")
     p = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
                        check=True)
-    wall, rss_kb, rc, err = json.loads(p.stdout.strip().splitlines()[-1])
+    wall, rss_kb, rc, err, cpu = json.loads(p.stdout.strip().splitlines()[-1])
+    if with_cpu:
+        return wall, rss_kb / 1024.0, rc, err, cpu
     return wall, rss_kb / 1024.0, rc, err
 
 
+def _spread(values) -> float | None:
+    """max / min of positive values (how much a figure moved over its rounds)."""
+    v = [x for x in values if x]
+    return max(v) / min(v) if v else None
+
+
+JSBSIM_PROCESS = ("import time; from benchmarks.worker import jsbsim_flight, pin_one_core; "
+                  "pin_one_core(); sim, _, _ = jsbsim_flight(); print(sim)")
+
+
 def bench_missions(scenario: Path, rounds: int, per_round: int = 3,
-                   with_libcosim: bool = True, stage=None, native: Path | None = None) -> dict:
+                   with_libcosim: bool = True, stage=None, native: Path | None = None,
+                   jsbsim: bool = False) -> dict:
     """Rounds of fresh worker processes, interleaved: fmu, direct, profile, libcosim,
     native (the scenario `native`: the same mission with the native FMUs) and a
     machine-speed probe in every round, `per_round` missions each (median per round).
@@ -100,24 +121,47 @@ def bench_missions(scenario: Path, rounds: int, per_round: int = 3,
     rounds' FMU medians. stage: a `mission.progress.Stage`, advanced once per round.
     """
     kinds = ["fmu", "direct", "profile"] + (["libcosim"] if with_libcosim else []) + (
-        ["native"] if native is not None else [])
+        ["native"] if native is not None else []) + (
+        ["libcosim_native"] if with_libcosim and native is not None else []) + (
+        ["jsbsim"] if jsbsim else [])
     runs = {k: [] for k in kinds}
     per_round_med = {k: [] for k in kinds}
-    probe, bridge = [], []
+    per_round_cpu = {k: [] for k in kinds}
+    probe, probe_cpu, bridge = [], [], []
+    process = {"native": [], "jsbsim": []}  # whole-process CPU s, per round
     ticks = None
     for _ in range(rounds):
-        probe.append(_worker("probe", scenario, 1)["runs"][0]["wall_s"])
+        pr = _worker("probe", scenario, 1)["runs"][0]
+        probe.append(pr["wall_s"])
+        probe_cpu.append(pr["cpu_s"])
         bridge.append(_worker("bridge", scenario, 1)["runs"][0])
         for kind in kinds:
-            extra = (ticks,) if kind == "libcosim" else ()
-            if kind == "native":  # the fmu workload on the native scenario
-                rr = _worker("fmu", native, per_round)["runs"]
+            extra = (ticks,) if kind.startswith("libcosim") else ()
+            if kind == "native":  # the fmu workload on the native scenario, FMUs
+                rr = _worker("fmu-cached", native, per_round)["runs"]  # extracted once
+            elif kind == "libcosim_native":
+                rr = _worker("libcosim", native, per_round, *extra)["runs"]
+            elif kind == "jsbsim":
+                rr = _worker("jsbsim", scenario, per_round)["runs"]
             else:
                 rr = _worker(kind, scenario, per_round, *extra)["runs"]
             runs[kind] += rr
             per_round_med[kind].append(_median(rr, "wall_s"))
+            per_round_cpu[kind].append(_median(rr, "cpu_s"))
             if kind == "fmu":
                 ticks = rr[0]["ticks"]
+        if native is not None:  # the whole `mav-igc run --no-plots`, a fresh process
+            with tempfile.TemporaryDirectory() as tmp:
+                w, _mb, rc, err, cpu = _timed_child(
+                    [str(MAV_IGC), "run", str(native), "--no-plots", "--quiet", "--out",
+                     str(Path(tmp) / "o")], ROOT, with_cpu=True)
+            process["native"].append({"wall_s": w, "cpu_s": cpu, "exit_code": rc,
+                                      "error": err if rc > 1 else ""})
+        if jsbsim:
+            w, _mb, rc, err, cpu = _timed_child([sys.executable, "-c", JSBSIM_PROCESS], ROOT,
+                                                with_cpu=True)
+            process["jsbsim"].append({"wall_s": w, "cpu_s": cpu, "exit_code": rc,
+                                      "error": err if rc else ""})
         if stage is not None:
             f = per_round_med["fmu"][-1]
             stage.advance(1, **{"real-time factor": f"{fmu_sim(runs) / f:.0f}"})
@@ -169,8 +213,88 @@ def bench_missions(scenario: Path, rounds: int, per_round: int = 3,
            "overhead_ratio_floor": floor_ratio,
            "rounds": rounds, "per_round": per_round,
            "runs": {"fmu": fmu, "direct": direct, "profile": prof}}
+    med = statistics.median
+    cpu = per_round_cpu
+    fmu_loop_cpu = [r["cpu_s"] - r["fixed_cpu_s"] for r in fmu]
+    out["cpu"] = {
+        "probe_cpu_s": probe_cpu, "probe_cpu_spread": _spread(probe_cpu),
+        "realtime_factor_cpu": sim / med(cpu["fmu"]),
+        "realtime_factor_cpu_rounds": [sim / c for c in cpu["fmu"]],
+        "fmu_step_cpu_us": med(fmu_loop_cpu) / max(1, ticks - 1) * 1e6,
+        "fmu_fixed_cpu_s": _median(fmu, "fixed_cpu_s"),
+        "direct_cpu_s": med(cpu["direct"]),
+        "overhead_ratio_cpu_rounds": [f / d for f, d in zip(cpu["fmu"], cpu["direct"],
+                                                             strict=True)],
+        # the floor paired with the same round's direct loop on CPU time
+        "overhead_floor_cpu_rounds": [1.0 + b["floor_us"] * 1e-6 * ticks / d
+                                      for b, d in zip(bridge, cpu["direct"], strict=True)]}
+    c = out["cpu"]
+    c["overhead_ratio_cpu"] = med(c["overhead_ratio_cpu_rounds"])
+    c["overhead_floor_cpu"] = med(c["overhead_floor_cpu_rounds"])
+    c["overhead_over_floor"] = med(r / f - 1.0 for r, f in zip(
+        c["overhead_ratio_cpu_rounds"], c["overhead_floor_cpu_rounds"], strict=True))
+    for key in ("realtime_factor_cpu_rounds", "overhead_ratio_cpu_rounds"):
+        c[key.replace("_rounds", "_spread")] = _spread(c[key])
     if native is not None:
         nat = runs["native"]
+        loop = [r["cpu_s"] - r["fixed_cpu_s"] for r in nat]  # steady: minus a 1-tick run
+        nsim = nat[0]["sim_s"]
+        proc = process["native"]
+        c.update({
+            "native_realtime_factor_cpu": nsim / med(cpu["native"]),
+            "native_loop_cpu_s": med(loop),
+            "native_loop_realtime_factor_cpu": nsim / med(loop),
+            "native_loop_rtf_cpu_spread": _spread([nsim / x for x in loop]),
+            "native_step_cpu_us": med(loop) / max(1, nat[0]["ticks"] - 1) * 1e6,
+            "native_fixed_cpu_s": _median(nat, "fixed_cpu_s"),
+            "native_vs_pythonfmu_cpu": med(p / n for n, p in zip(cpu["native"], cpu["fmu"],
+                                                                 strict=True)),
+            "native_overhead_ratio_cpu": med(n / d for n, d in zip(
+                cpu["native"], cpu["direct"], strict=True)),
+            "native_process_cpu_s": med(r["cpu_s"] for r in proc),
+            "native_process_realtime_factor_cpu": nsim / med(r["cpu_s"] for r in proc),
+            "native_process_cpu_spread": _spread([r["cpu_s"] for r in proc]),
+            "native_process_exit_codes": [r["exit_code"] for r in proc],
+            "native_process_wall_s": med(r["wall_s"] for r in proc)})
+        if jsbsim:
+            js, jp = runs["jsbsim"], process["jsbsim"]
+            jsim = js[0]["sim_s"]
+            # paired per round: our real-time factor over JSBSim's, loop and process
+            loop_rounds = [(nsim / n) / (jsim / j) for n, j in zip(
+                [med(loop[i * per_round:(i + 1) * per_round]) for i in range(rounds)],
+                cpu["jsbsim"], strict=True)]
+            proc_rounds = [(nsim / n["cpu_s"]) / (jsim / j["cpu_s"])
+                           for n, j in zip(proc, jp, strict=True)]
+            c.update({
+                "jsbsim_sim_s": jsim, "jsbsim_loop_cpu_s": med(cpu["jsbsim"]),
+                "jsbsim_loop_realtime_factor_cpu": jsim / med(cpu["jsbsim"]),
+                "jsbsim_loop_cpu_spread": _spread(cpu["jsbsim"]),
+                "jsbsim_process_cpu_s": med(r["cpu_s"] for r in jp),
+                "jsbsim_process_realtime_factor_cpu": jsim / med(r["cpu_s"] for r in jp),
+                "jsbsim_process_cpu_spread": _spread([r["cpu_s"] for r in jp]),
+                "native_over_jsbsim_loop": med(loop_rounds),
+                "native_over_jsbsim_loop_spread": _spread(loop_rounds),
+                "native_over_jsbsim_process": med(proc_rounds),
+                "native_over_jsbsim_process_spread": _spread(proc_rounds)})
+        if with_libcosim:
+            lcn = runs["libcosim_native"]
+            both = (nat[0]["status"] == "complete"
+                    and all(r["final"].get("mission_complete") for r in lcn))
+            lc_loop = [r["loop_cpu_s"] for r in lcn]
+            rounds_lc = [med(lc_loop[i * per_round:(i + 1) * per_round])
+                         / med(loop[i * per_round:(i + 1) * per_round]) for i in range(rounds)]
+            c.update({
+                "libcosim_native_loop_cpu_s": med(lc_loop),
+                "libcosim_native_ratio_cpu": med(rounds_lc) if both else None,
+                "libcosim_native_ratio_cpu_spread": _spread(rounds_lc) if both else None,
+                "libcosim_native_whole_ratio_cpu": med(
+                    a / b for a, b in zip(cpu["libcosim_native"], cpu["native"],
+                                          strict=True)) if both else None,
+                "libcosim_native_both_complete": both,
+                "libcosim_native_final": lcn[0]["final"]})
+        out["runs"]["libcosim_native"] = runs.get("libcosim_native")
+        out["runs"]["jsbsim"] = runs.get("jsbsim")
+        out["runs"]["process"] = process
         nat_wall = statistics.median(per_round_med["native"])
         nat_fixed = _median(nat, "fixed_s")
         out["native"] = {
@@ -197,6 +321,10 @@ def bench_missions(scenario: Path, rounds: int, per_round: int = 3,
             "runs": nat}
     if with_libcosim:
         lc = per_round_med["libcosim"]
+        c["libcosim_ratio_cpu_rounds"] = [a / b for a, b in zip(cpu["libcosim"], cpu["fmu"],
+                                                                strict=True)]
+        c["libcosim_ratio_cpu"] = med(c["libcosim_ratio_cpu_rounds"])
+        c["libcosim_ratio_cpu_spread"] = _spread(c["libcosim_ratio_cpu_rounds"])
         # the ratio counts only when both flew the same mission to completion
         both = fmu[0]["status"] == "complete" and all(
             r["final"].get("mission_complete") for r in runs["libcosim"])
@@ -296,8 +424,15 @@ def main(argv=None) -> int:
 
     ui = Console(quiet=args.quiet)
     t_all = time.perf_counter()
+    load0 = os.getloadavg()[0]
+    # this environment may set PYTHONDONTWRITEBYTECODE=1: then every fresh process would
+    # compile the package's sources again (0.17 s CPU measured); pip writes the bytecode
+    # of an installed package, so the bench does the same first
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "src" / "mavigc")],
+                   check=False, capture_output=True)
     scenario, label = scenario_for_bench(args.fmus.resolve(), args.out.parent / "work")
     have_lc = importlib.util.find_spec("libcosimpy") is not None
+    have_js = importlib.util.find_spec("jsbsim") is not None
     native, native_label = native_scenario_for_bench(scenario, args.native_fmus.resolve())
     n_design = 0 if args.skip_design else 1 + max(1, min(args.repeat, 3))
     ui.begin(f"bench: rectangle with {label}; {args.repeat} interleaved rounds, one core",
@@ -308,7 +443,7 @@ def main(argv=None) -> int:
                   + (", native FMUs" if native is not None else ""), total=args.repeat,
                   unit="round") as st:
         m = bench_missions(scenario, args.repeat, with_libcosim=have_lc, stage=st,
-                           native=native)
+                           native=native, jsbsim=have_js)
         st.finish(f"real-time factor {m['realtime_factor']:.0f}, FMU / direct "
                   f"{m['overhead_ratio']:.2f}"
                   + (f"; native {m['native']['native_realtime_factor']:.0f}"
@@ -318,6 +453,11 @@ def main(argv=None) -> int:
     nat = m.pop("native", None)
     if nat is None:
         skipped["native_realtime_factor"] = skipped["native_overhead_ratio"] = native_label
+    if not have_js:
+        skipped["native_over_jsbsim_loop"] = skipped["native_over_jsbsim_process"] = (
+            "JSBSim is not installed (pip install jsbsim, or the bench extra: "
+            "pip install -e '.[bench]'); the peer rows are skipped")
+        ui.say("bench: " + skipped["native_over_jsbsim_loop"])
     if not have_lc:
         skipped["libcosim_ratio"] = "libcosimpy is not installed (pip install libcosimpy)"
     elif lc is not None and not lc["both_complete"]:
@@ -345,8 +485,8 @@ def main(argv=None) -> int:
         from benchmarks.campaign import bench_campaign
 
         n_rounds = max(1, min(args.repeat, 3))
-        with ui.stage("campaign throughput (1 worker, 2, Dask)", total=3 * n_rounds + 1
-                      + bool(args.campaign_big), unit="campaign") as st:
+        with ui.stage("campaign throughput (1 worker, 2, Dask, native 2; native 1000 runs)",
+                      total=4 * n_rounds + 2 + bool(args.campaign_big), unit="campaign") as st:
             camp = bench_campaign(n_rounds, big=args.campaign_big, stage=st)
             st.finish(f"{camp['campaign_runs_per_s']['2']:.2f} runs/s with 2 workers")
     big = (camp or {}).get("campaign_1000")
@@ -367,6 +507,19 @@ def main(argv=None) -> int:
         "campaign_dask_overhead_per_run_s": (camp["campaign_dask_overhead_per_run_s"]
                                              if camp else None),
         "campaign_1000_s": big["wall_s"] if big and big["runs"] == 1000 else None,
+        "cpu": m["cpu"],
+        "native_over_jsbsim_loop": m["cpu"].get("native_over_jsbsim_loop"),
+        "native_over_jsbsim_process": m["cpu"].get("native_over_jsbsim_process"),
+        "overhead_over_floor": m["cpu"]["overhead_over_floor"],
+        "native_process_cpu_s": m["cpu"].get("native_process_cpu_s"),
+        "native_step_cpu_us": m["cpu"].get("native_step_cpu_us"),
+        "native_fixed_cpu_ms": (m["cpu"]["native_fixed_cpu_s"] * 1e3
+                                if "native_fixed_cpu_s" in m["cpu"] else None),
+        "libcosim_ratio_cpu": m["cpu"].get("libcosim_ratio_cpu"),
+        "libcosim_native_ratio_cpu": m["cpu"].get("libcosim_native_ratio_cpu"),
+        "campaign_native_runs_per_s": (camp or {}).get("campaign_native_runs_per_s"),
+        "campaign_native_1000_s": ((camp or {}).get("campaign_native_big") or {}).get("wall_s"),
+        "load_1min": [load0, os.getloadavg()[0]],
         "cores": os.cpu_count(),
         "python": platform.python_version(),
         "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -463,10 +616,65 @@ def format_table(res: dict) -> str:
             f"instantiate/free {mi['fmu_fixed_s'] * 1e3:.0f} ms per mission)",
             f"  direct loop step {mi['direct_step_us']:.1f} (its own bookkeeping "
             f"{mi['direct_loop_own_us']:.1f})"]
+    out += ["", format_cpu(res)]
     if d.get("campaign"):
         from benchmarks.campaign import format_campaign
 
         out += ["", "7 " + format_campaign(d["campaign"])]
+    return "\n".join(out)
+
+
+def format_cpu(res: dict) -> str:
+    """The figures of issue 24, on CPU time, each with its rounds' spread (max / min)."""
+    c, t = res["cpu"], res["targets"]
+    rounds = res["repeats"]
+
+    def f(v, fmt="{:.2f}"):
+        return "-" if v is None else fmt.format(v)
+
+    def sp(key):
+        v = c.get(key)
+        return "" if v is None else f"spread {v:.2f}x"
+
+    rows = [
+        ("native_over_jsbsim_loop", "native loop RTF / JSBSim c172x loop RTF",
+         res.get("native_over_jsbsim_loop"),
+         f"ours {f(c.get('native_loop_realtime_factor_cpu'), '{:.0f}')} "
+         f"({f(c.get('native_step_cpu_us'), '{:.2f}')} us/tick), JSBSim "
+         f"{f(c.get('jsbsim_loop_realtime_factor_cpu'), '{:.0f}')}; "
+         f"{sp('native_over_jsbsim_loop_spread')}"),
+        ("native_over_jsbsim_process", "native whole process / JSBSim whole process",
+         res.get("native_over_jsbsim_process"),
+         f"mav-igc run --no-plots {f(c.get('native_process_cpu_s'), '{:.3f}')} s CPU (RTF "
+         f"{f(c.get('native_process_realtime_factor_cpu'), '{:.0f}')}), JSBSim process "
+         f"{f(c.get('jsbsim_process_cpu_s'), '{:.3f}')} s (RTF "
+         f"{f(c.get('jsbsim_process_realtime_factor_cpu'), '{:.0f}')}); "
+         f"{sp('native_over_jsbsim_process_spread')}"),
+        ("native_process_cpu_s", "native mav-igc run --no-plots, CPU [s]",
+         res.get("native_process_cpu_s"), sp("native_process_cpu_spread")),
+        ("native_step_cpu_us", "native master tick, CPU [us]", res.get("native_step_cpu_us"),
+         f"mission minus a 1-tick mission; {sp('native_loop_rtf_cpu_spread')}"),
+        ("native_fixed_cpu_ms", "native fixed cost per mission, CPU [ms]",
+         res.get("native_fixed_cpu_ms"), "FMUs extracted once per process (fmu_cache)"),
+        ("overhead_over_floor", "pythonfmu FMU/direct over its floor - 1",
+         res.get("overhead_over_floor"),
+         f"FMU/direct {f(c.get('overhead_ratio_cpu'))} ({sp('overhead_ratio_cpu_spread')}),"
+         f" floor {f(c.get('overhead_floor_cpu'))}"),
+        ("libcosim_ratio_cpu", "libcosim / ours, pythonfmu set (whole mission)",
+         res.get("libcosim_ratio_cpu"), sp("libcosim_ratio_cpu_spread")),
+        ("libcosim_native_ratio_cpu", "libcosim / ours, native set (loop)",
+         res.get("libcosim_native_ratio_cpu"),
+         f"whole mission {f(c.get('libcosim_native_whole_ratio_cpu'))}; "
+         f"{sp('libcosim_native_ratio_cpu_spread')}"),
+    ]
+    out = [f"issue 24 figures on CPU time (process_time in each worker; whole processes: "
+           f"getrusage), {rounds} rounds paired; probe spread {f(c.get('probe_cpu_spread'))}x "
+           f"on CPU, {f(res['details']['mission'].get('probe_spread'))}x on wall time; load "
+           + " -> ".join(f"{x:.1f}" for x in res.get("load_1min", [])),
+           f"  {'figure':<46} {'value':>9}  {'target':>9}  {'':<7} note"]
+    for key, name, val, note in rows:
+        out.append(f"  {name:<46} {f(val):>9}  {t.get(key, '-'):>9}  "
+                   f"{_verdict(key, val) if key in TARGETS else '':<7} {note}")
     return "\n".join(out)
 
 

@@ -1,7 +1,9 @@
 """One timed workload in its own process, pinned to one core (`python -m benchmarks.worker
 KIND SCENARIO REPEATS [TICKS]`); prints one JSON line with every repetition.
 
-KIND: fmu (cosim.engine through fmpy), direct (cosim.direct, no FMI), profile (direct
+KIND: fmu (cosim.engine through fmpy), fmu-cached (the same inside cosim.engine.fmu_cache:
+FMUs extracted once per process), jsbsim (JSBSim's c172x, the peer workload), direct
+(cosim.direct, no FMI), profile (direct
 with per-component timers), libcosim (libcosimpy on the same FMUs and step), probe (a
 fixed pure-Python loop: how fast the machine is right now, to see its drift), bridge (the
 FMI calls the master makes per tick, and the cost of the cheapest one: a getReal of one
@@ -43,11 +45,70 @@ def _fmu(path, repeats):
         # fixed cost: unzip, load, instantiate, initialise, one tick, free
         one = replace(options, duration=system.tick)
         t3 = time.perf_counter()
+        c3 = time.process_time()
         run_system(system, one)
         fixed = time.perf_counter() - t3
+        fixed_cpu = time.process_time() - c3
         out.append({"wall_s": t2 - t1, "cpu_s": cpu, "prepare_s": t1 - t0, "fixed_s": fixed,
+                    "fixed_cpu_s": fixed_cpu,
                     "sim_s": r.sim_time_s,
                     "ticks": len(r.time) - 1, "status": r.status, "reason": r.reason})
+    return out
+
+
+def _fmu_cached(path, repeats):
+    """The fmu workload inside `cosim.engine.fmu_cache()` (each FMU extracted once per
+    process, as a campaign helper flies them): the fixed cost without the unzip."""
+    from mavigc.cosim.engine import fmu_cache
+
+    with fmu_cache():
+        return _fmu(path, repeats)
+
+
+JSBSIM_SIM_S = 95.0  # [s] simulated, the rectangle's length
+JSBSIM_DT = 1.0 / 120.0  # [s] JSBSim's default rate
+
+
+def jsbsim_flight(fdm_factory=None) -> tuple[float, float, float]:
+    """JSBSim's c172x from Python, its own autopilot holding altitude and turning (a new
+    heading every 15 s), 95 s at 1/120 s: (simulated s, CPU s of the loop, CPU s of the
+    set-up: load the model, trim-free initial conditions, engine running)."""
+    import jsbsim
+
+    c0 = time.process_time()
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.load_model("c172x")
+    fdm.set_dt(JSBSIM_DT)
+    for k, v in (("ic/h-sl-ft", 3000.0), ("ic/vc-kts", 100.0), ("ic/psi-true-deg", 0.0),
+                 ("ic/gamma-deg", 0.0)):
+        fdm[k] = v
+    fdm.run_ic()
+    fdm["propulsion/set-running"] = -1
+    fdm["fcs/mixture-cmd-norm"] = 0.9
+    fdm["fcs/throttle-cmd-norm"] = 0.85
+    fdm["ap/altitude_setpoint"] = 3000.0
+    fdm["ap/altitude_hold"] = 1
+    fdm["ap/heading_hold"] = 1
+    fdm["ap/heading_setpoint"] = 0.0
+    c1 = time.process_time()
+    n = int(round(JSBSIM_SIM_S / JSBSIM_DT))
+    per_turn = int(round(15.0 / JSBSIM_DT))
+    for i in range(n):
+        if i % per_turn == 0:
+            fdm["ap/heading_setpoint"] = (90.0 * (i // per_turn)) % 360.0
+        fdm.run()
+    c2 = time.process_time()
+    return fdm.get_sim_time(), c2 - c1, c1 - c0
+
+
+def _jsbsim(repeats):
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim, loop_cpu, setup_cpu = jsbsim_flight()
+        out.append({"wall_s": time.perf_counter() - t0, "sim_s": sim, "cpu_s": loop_cpu,
+                    "setup_cpu_s": setup_cpu})
     return out
 
 
@@ -63,10 +124,12 @@ def _direct(path, repeats, profile=False):
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         r = run_direct(path, steppers=None if real else {"controller": TRIM_HOLD},
                        profile=profile)
         t1 = time.perf_counter()
-        out.append({"wall_s": t1 - t0, "loop_s": r.result.wall_time_s,
+        out.append({"wall_s": t1 - t0, "cpu_s": time.process_time() - c0,
+                    "loop_s": r.result.wall_time_s,
                     "sim_s": r.result.sim_time_s, "ticks": r.ticks,
                     "status": r.result.status, "reason": r.result.reason,
                     "profile": r.profile})
@@ -88,6 +151,7 @@ def _libcosim(path, repeats, ticks):
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         ex = CosimExecution.from_step_size(step_ns)
         index, variables = {}, {}
         for c in sc.components:
@@ -124,8 +188,10 @@ def _libcosim(path, repeats, ticks):
         obs = CosimObserver.create_last_value()
         ex.add_observer(obs)
         t1 = time.perf_counter()
+        c1 = time.process_time()
         ex.step(ticks)
         t2 = time.perf_counter()
+        loop_cpu = time.process_time() - c1
         pv, sv = variables["plant"], variables["supervisor"]
         final = dict(zip(("north", "east", "h"), obs.last_real_values(
             index["plant"], [pv[n].reference for n in ("north", "east", "h")]), strict=True))
@@ -137,7 +203,8 @@ def _libcosim(path, repeats, ticks):
             index["supervisor"], [sv["n_reached"].reference])[0])
         del ex, obs
         t3 = time.perf_counter()
-        out.append({"wall_s": t3 - t0, "setup_s": t1 - t0, "loop_s": t2 - t1,
+        out.append({"wall_s": t3 - t0, "cpu_s": time.process_time() - c0,
+                    "setup_s": t1 - t0, "loop_s": t2 - t1, "loop_cpu_s": loop_cpu,
                     "sim_s": ticks * step_ns / NS_PER_S, "ticks": ticks, "final": final})
     return out
 
@@ -147,10 +214,12 @@ def _probe(repeats):
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         acc = 0
         for i in range(2_000_000):
             acc += i * i
-        out.append({"wall_s": time.perf_counter() - t0, "check": acc % 1000})
+        out.append({"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+                    "check": acc % 1000})
     return out
 
 
@@ -215,6 +284,10 @@ def main(argv: list[str]) -> int:
     logging.disable(logging.WARNING)
     if kind == "fmu":
         runs = _fmu(path, repeats)
+    elif kind == "fmu-cached":
+        runs = _fmu_cached(path, repeats)
+    elif kind == "jsbsim":
+        runs = _jsbsim(repeats)
     elif kind == "direct":
         runs = _direct(path, repeats)
     elif kind == "profile":

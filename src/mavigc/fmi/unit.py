@@ -23,11 +23,13 @@ import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from mavigc.fmi.build import FmuSpec
 from mavigc.fmi.errors import FmuDefinitionError
-from mavigc.fmi.native.build import NativeSpec
+
+if TYPE_CHECKING:  # the builders are imported by the builds only (a run needs neither)
+    from mavigc.fmi.build import FmuSpec
+    from mavigc.fmi.native.build import NativeSpec
 
 __all__ = ["HOST_ONLY", "ComponentUnit", "NativeBuild", "Section", "resolve_ref"]
 
@@ -158,6 +160,8 @@ class ComponentUnit:
     # ------------------------------------------------------------------ builds
     def fmu_spec(self, model_name: str | None = None) -> FmuSpec:
         """The pythonfmu build of this component (`mavigc.fmi.build.build_fmu`)."""
+        from mavigc.fmi.build import FmuSpec
+
         folder = self.package.replace(".", "/")
         return FmuSpec(model_name or self.model_name, f"{self.package}.fmu:{self.slave}",
                        (self.package, *self.uses, "mavigc.fmi"),
@@ -166,6 +170,8 @@ class ComponentUnit:
 
     def native_spec(self) -> NativeSpec | None:
         """The native C build (`mavigc.fmi.native.build.build_native_fmu`), or None."""
+        from mavigc.fmi.native.build import NativeSpec
+
         n = self.native
         if n is None:
             return None
