@@ -34,6 +34,14 @@ def toys(toy_fmu):
     return {fmu.stem: fmu for fmu in built}
 
 
+@pytest.fixture(autouse=True, params=["c", "python"])
+def tick_loop(request, monkeypatch):
+    """Every test here on both tick loops of the engine: the C loop (cosim.cloop, the
+    default where a C compiler is found) and the Python one (MAV_IGC_LOOP=python)."""
+    monkeypatch.setenv("MAV_IGC_LOOP", request.param)
+    return request.param
+
+
 def _opts(duration, **kw):
     # plain pythonfmu 0.7.0 FMUs have no InitialUnknowns: fmpy validation would fail
     return RunOptions(duration=duration, validate=False, **kw)

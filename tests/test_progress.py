@@ -177,7 +177,10 @@ def test_campaign_in_a_log_has_no_bar(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "\r" not in p.stderr + p.stdout and "%|" not in p.stderr
     err = p.stderr.splitlines()
-    assert err[0].startswith("campaign wind: 2 of 2 runs to do, runner direct, on 1 local")
+    from mavigc.mission.campaign.spec import default_runner
+
+    assert err[0].startswith(f"campaign wind: 2 of 2 runs to do, runner {default_runner()}, "
+                             "on 1 local")
     assert err[1] == "runs (2 runs)..." and err[2].startswith("runs: done in ")
     assert p.stdout.startswith("wind: 2 of 2 runs, ")
     q = _run(["campaign", "campaigns/wind.toml", "--runs", "2", "--workers", "1",
