@@ -75,7 +75,9 @@ class Section:
 class NativeBuild:
     """The native C build of a component: `model_c` (relative to the component folder),
     `generate` ("module:function" of its generated C, usually in `native.py`), the shell's
-    C files it also uses, resources and notes (see `mavigc.fmi.native.build.NativeSpec`)."""
+    C files it also uses, resources and notes (see `mavigc.fmi.native.build.NativeSpec`);
+    `compiled_in`: the parameters whose data the C has compiled in (the build refuses any
+    value but ""), so a run that sets one flies another build."""
 
     model_c: str
     generate: str | None = None
@@ -83,6 +85,7 @@ class NativeBuild:
     resources: tuple[tuple[str, str], ...] = ()
     notes: tuple[str, ...] = ()
     stateful: bool = True
+    compiled_in: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -35,9 +35,6 @@ __all__ = ["Plan", "available", "native_fmu", "plan", "native_scenario", "cache_
 
 log = logging.getLogger(__name__)
 
-#: parameters a native build cannot take other than "" (its data is compiled in)
-_COMPILED_IN = {"IgcController": ("gain_file", "rollhold_gain_file"),
-                "BaselineController": ("gain_file",)}
 _BUILT: dict[str, Path | None] = {}
 
 
@@ -97,7 +94,7 @@ def plan(scenario) -> Plan:
         if unit.native is None:
             return Plan(None, f"the {spec.role} ({unit.name}) has no native build")
         name = unit.model_name
-        fixed = [p for p in _COMPILED_IN.get(name, ()) if spec.parameters.get(p, "")]
+        fixed = [p for p in unit.native.compiled_in if spec.parameters.get(p, "")]
         if fixed:
             return Plan(None, f"the native {name} flies its compiled-in {fixed[0]} only")
         fmus[spec.role] = native_fmu(name)

@@ -10,5 +10,6 @@ COMPONENT = ComponentUnit(
         notes=("The law parameters are the packaged baseline.toml, compiled in; param_file "
                "other than '' is refused at fmi2ExitInitializationMode (use the pythonfmu "
                "BaselineController for another parameter file). guidance is 'pn' or "
-               "'l1', as in the pythonfmu build.",)),
+               "'l1', as in the pythonfmu build.",),
+        compiled_in=("param_file",)),
 )

@@ -10,7 +10,8 @@ COMPONENT = ComponentUnit(
         notes=("The gains are the packaged igc_gain.json and rollhold_gain.json, compiled "
                "in; gain_file and rollhold_gain_file other than '' are refused at "
                "fmi2ExitInitializationMode (use the pythonfmu IgcController for other gain "
-               "files).",)),
+               "files).",),
+        compiled_in=("gain_file", "rollhold_gain_file")),
     section=Section(keys=("gain_file",), parameters={"gain_file": "gain_file"},
                     translate=f"{__package__}.scenario:translate"),
     margins=f"{__package__}.report:component_margins",
