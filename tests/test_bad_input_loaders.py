@@ -61,8 +61,9 @@ SUPERVISOR_FILES = {
     "not_utf8": (b"\xfe" + SUPERVISOR.encode(), ["supervisor data file is not UTF-8",
                                                   "offset 0"]),
     "folder": (None, ["supervisor data file is a folder"]),
-    "non_numeric": (SUPERVISOR.replace("[r_t]\nvalue = 10.0", "[r_t]\nvalue = 'ten'", 1),
-                    ["key 'r_t': value must be a number, got 'ten'"]),
+    "non_numeric": (SUPERVISOR.replace("[missed_margin]\nvalue = 2.0",
+                                       "[missed_margin]\nvalue = 'two'", 1),
+                    ["key 'missed_margin': value must be a number, got 'two'"]),
 }
 
 
@@ -74,7 +75,7 @@ def test_bad_supervisor_data_file(case, box):
     from mavigc.fmi.errors import InputError
 
     content, fragments = SUPERVISOR_FILES[case]
-    assert "[r_t]\nvalue = 10.0" in SUPERVISOR  # the case edits what is there
+    assert "[missed_margin]\nvalue = 2.0" in SUPERVISOR  # the case edits what is there
     path = box.folder("sup.toml") if content is None else box.file("sup.toml", content)
     box.snapshot()
     with pytest.raises(InputError) as info:

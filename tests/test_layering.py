@@ -24,6 +24,9 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 ALLOWED = {
     ("igc", "mavigc.components.plant.paper"),  # the paper's numbers
     ("supervisor", "mavigc.components.plant.paper"),
+    ("environment", "mavigc.components.plant.paper"),
+    ("sensors", "mavigc.components.plant.paper"),
+    ("baseline", "mavigc.components.plant.paper"),
     ("sensors", "mavigc.components.plant.dynamics"),  # ground_velocity: what a GPS measures
     # the IGC's design tools (host only) design against the aircraft's model
     ("igc", "mavigc.components.plant.params"),

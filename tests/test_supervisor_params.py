@@ -116,15 +116,15 @@ def test_load_params_rejects_unknown_missing_nonfinite(tmp_path):
     base = _default_text()
     with pytest.raises(SupervisorParamError, match="key 'bogus': unknown key"):
         load_params(_write(tmp_path, base + '\n[bogus]\nvalue = 1.0\nunit = "m"\n'))
-    missing = base.replace("[r_t]\nvalue = 10.0\n", "[unused]\nvalue = 10.0\n").replace(
-        "\n[unused]", "\n[zz_unused]")
+    missing = base.replace("[missed_margin]\nvalue = 2.0\n", "[zz_unused]\nvalue = 2.0\n")
     with pytest.raises(SupervisorParamError, match="unknown key"):
         load_params(_write(tmp_path, missing))
-    missing = "\n".join(block for block in base.split("\n\n") if not block.startswith("[r_t]"))
-    with pytest.raises(SupervisorParamError, match="missing key 'r_t'"):
+    missing = "\n".join(block for block in base.split("\n\n")
+                        if not block.startswith("[missed_margin]"))
+    with pytest.raises(SupervisorParamError, match="missing key 'missed_margin'"):
         load_params(_write(tmp_path, missing))
-    nonfinite = base.replace("value = 10.0\nunit = \"m\"", "value = nan\nunit = \"m\"")
-    with pytest.raises(SupervisorParamError, match="r_t.*finite"):
+    nonfinite = base.replace("[missed_margin]\nvalue = 2.0", "[missed_margin]\nvalue = nan")
+    with pytest.raises(SupervisorParamError, match="missed_margin.*finite"):
         load_params(_write(tmp_path, nonfinite))
     bad_wp = base.replace('"80,0;80,100;', '"80,0;80,x;')
     with pytest.raises(WaypointParseError, match="entry 2"):

@@ -19,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from mavigc.components.plant.paper import DESIGN_POINT
 from mavigc.fmi.errors import InputError
 from mavigc.mission.cliargs import finite_arg, seed_arg
 
@@ -47,11 +48,14 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
                         "them on purpose)")
     p.add_argument("--rollhold-out", default=None, metavar="FILE",
                    help="roll-hold gain file (default: next to --out, rollhold_gain.json)")
-    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=8.0, metavar="V",
+    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=DESIGN_POINT[0],
+                   metavar="V",
                    help="design-point airspeed [m/s] (default 8, the paper's)")
-    p.add_argument("--turn-rate", type=finite_arg("--turn-rate"), default=0.8, metavar="R",
+    p.add_argument("--turn-rate", type=finite_arg("--turn-rate"), default=DESIGN_POINT[1],
+                   metavar="R",
                    help="design-point turn rate [rad/s] (default 0.8, the paper's)")
-    p.add_argument("--climb-rate", type=finite_arg("--climb-rate"), default=1.0, metavar="C",
+    p.add_argument("--climb-rate", type=finite_arg("--climb-rate"), default=DESIGN_POINT[2],
+                   metavar="C",
                    help="design-point climb rate [m/s] (default 1, the paper's)")
     p.add_argument("--nav-constant", type=finite_arg("--nav-constant"), default=3.0, metavar="N",
                    help="PPN navigation constant N (default 3, the paper's)")

@@ -17,7 +17,8 @@ _PAPER_TRIM_SOURCE = ("table 'Initial conditions used for the non-linear simulat
 __all__ = ["add_arguments_trim", "run_trim", "add_arguments_modes", "run_modes"]
 
 def _condition_args(p: argparse.ArgumentParser, turn_default: float, climb_default: float):
-    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=8.0, metavar="V",
+    p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=DESIGN_POINT[0],
+                   metavar="V",
                    help="airspeed [m/s] (default 8)")
     p.add_argument("--turn-rate", type=finite_arg("--turn-rate"), default=turn_default,
                    metavar="R", help=f"turn rate psi_dot [rad/s] (default {turn_default})")
@@ -46,7 +47,7 @@ def run_trim(args) -> int:
     _, t = _trim(args)
     keys = ("airspeed", "alpha", "beta", "theta", "phi", "elevator", "rudder", "thrust",
             "u", "v", "w")
-    straight = args.turn_rate == 0 and args.climb_rate == 0 and args.airspeed == 8.0
+    straight = args.turn_rate == 0 and args.climb_rate == 0 and args.airspeed == DESIGN_POINT[0]
     if args.json:
         d = {k: getattr(t, k) for k in keys}
         d.update(p=t.p, q=t.q, r=t.r, turn_rate=t.turn_rate, climb_rate=t.climb_rate,

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from mavigc.components.plant.paper import INITIAL_ALTITUDE, REACH_RADIUS
 from mavigc.fmi.component import Stepper
 
 __all__ = ["Perturbation", "PERTURBATIONS", "SCHEMES", "Case", "Flight", "delayed_stepper",
@@ -230,8 +231,8 @@ def _rectangle() -> tuple:
 _RECT = _rectangle()  # the paper's rectangle, the supervisor's default waypoints
 
 
-def mission_doc(name: str, waypoints, duration: float, h_ref: float = 20.0,
-                h0: float = 20.0, wind=(0.0, 0.0, 0.0)) -> dict:
+def mission_doc(name: str, waypoints, duration: float, h_ref: float = INITIAL_ALTITUDE,
+                h0: float = INITIAL_ALTITUDE, wind=(0.0, 0.0, 0.0)) -> dict:
     """A scenario document from the paper's initial conditions (relative to the air),
     heading north from home, r_t = 10 m, the packaged parameters otherwise."""
     plant = {"init_h": float(h0)}
@@ -240,7 +241,7 @@ def mission_doc(name: str, waypoints, duration: float, h_ref: float = 20.0,
     return {"name": name, "duration": float(duration), "h_ref": float(h_ref),
             "plant": {"parameters": plant},
             "supervisor": {"waypoints": [[float(n), float(e)] for n, e in waypoints],
-                           "r_t": 10.0}}
+                           "r_t": REACH_RADIUS}}
 
 
 #: the acceptance missions: the paper's two, and the classes that crashed (issue 10)

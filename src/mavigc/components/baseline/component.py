@@ -3,7 +3,9 @@
 from mavigc.fmi.unit import ComponentUnit, NativeBuild
 
 COMPONENT = ComponentUnit(
-    name="baseline", role="controller", package=__package__, slave="BaselineControllerSlave",
+    name="baseline", role="controller", package=__package__,
+    slave="BaselineControllerSlave",
+    uses=("mavigc.components.plant",),  # plant.paper: the paper's numbers
     margins=f"{__package__}.report:component_margins",
     native=NativeBuild(
         "c/baseline_model.c", generate=f"{__package__}.native:sources",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from mavigc.components.baseline.params import GUIDANCE_CHOICES, SAMPLE_PERIOD, load_params
+from mavigc.components.plant.paper import INITIAL_ALTITUDE
 from mavigc.fmi.component import Declaration, integer, real, string
 
 __all__ = ["DECLARATION", "DEFAULTS", "SAMPLE_PERIOD"]
@@ -37,7 +38,7 @@ DECLARATION = Declaration(
         real("q", "input", "rad/s", "body pitch rate (plant or sensors)", 0.0),
         real("theta", "input", "rad", "pitch angle, 3-2-1 Euler (plant or sensors)",
              _P.theta_trim),
-        real("h", "input", "m", "altitude, h = -down (plant or sensors)", 20.0),
+        real("h", "input", "m", "altitude, h = -down (plant or sensors)", INITIAL_ALTITUDE),
         real("r", "input", "rad/s", "body yaw rate (plant or sensors)", 0.0),
         real("phi", "input", "rad", "roll angle, 3-2-1 Euler (plant or sensors)",
              _P.phi_trim),
@@ -52,7 +53,8 @@ DECLARATION = Declaration(
         real("range", "input", "m", "r_a from the supervisor", _P.reference_range),
         integer("mode", "input", "0 = IGC, 1 = roll-hold, from the supervisor (PN)", 0),
         real("phi_ref", "input", "rad", "roll reference in roll-hold mode (PN)", 0.0),
-        real("h_ref", "input", "m", "altitude reference from the supervisor", 20.0),
+        real("h_ref", "input", "m", "altitude reference from the supervisor",
+             INITIAL_ALTITUDE),
         real("cross_track", "input", "m",
              "distance from the current leg from the supervisor (L1); > 0: right", 0.0),
         real("track_angle_error", "input", "rad",

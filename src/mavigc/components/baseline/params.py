@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
+from mavigc.components.plant.paper import CONTROL_PERIOD
 from mavigc.fmi.datafile import DataFileError, Entry, parse_toml, read_entries, read_toml
 from mavigc.fmi.errors import FileReadError, InputError
 
@@ -26,7 +27,7 @@ __all__ = ["BaselineParamError", "BaselineParams", "DesignSpec", "GUIDANCE_CHOIC
 G0 = 9.80665
 """Standard gravity [m/s^2] (the plant's and the supervisor's)."""
 
-SAMPLE_PERIOD = 0.02
+SAMPLE_PERIOD = CONTROL_PERIOD
 """The law's sample period [s]: the IGC's (paper: control update every 0.02 s)."""
 
 #: the lateral guidance of the baseline: the IGC's PN to the waypoint, or L1 path following

@@ -9,6 +9,7 @@ units and sources).
 from __future__ import annotations
 
 from mavigc.components.environment.params import DEFAULTS
+from mavigc.components.plant.paper import INITIAL_ALTITUDE
 from mavigc.fmi.component import Declaration, integer, real, string
 from mavigc.fmi.noise import MAX_SEED
 
@@ -28,7 +29,8 @@ DECLARATION = Declaration(
     internal_step=_D["sample_period"],  # samples at k * sample_period
     variables=(
         real("h", "input", "m",
-             "aircraft altitude above home (h = -down), used by the wind shear only", 20.0),
+             "aircraft altitude above home (h = -down), used by the wind shear only",
+             INITIAL_ALTITUDE),
         real("wind_north", "output", "m/s",
              "wind velocity north, relative to NED, expressed in NED (mean + shear + "
              "turbulence + gusts)", 0.0),

@@ -84,7 +84,8 @@ def paper_fd_verdict(model: IgcModel) -> dict:
     return out
 
 
-def gain_model(g, params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0, range_m=None):
+def gain_model(g, params=None, airspeed=DESIGN_POINT[0], turn_rate=DESIGN_POINT[1],
+               climb_rate=DESIGN_POINT[2], range_m=None):
     """The design model a gain file's F closes, freshly trimmed at (airspeed, turn rate,
     climb rate): the loop that flies (kinematic guidance at the file's reference range, or
     `range_m`; the airspeed output if F has eight columns) for gains of the robust design,

@@ -16,13 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
+from mavigc.components.plant.paper import CONTROL_PERIOD
 from mavigc.fmi.datafile import read_json
 from mavigc.fmi.errors import FileReadError, InputError
 
 __all__ = ["SAMPLE_PERIOD", "GainFile", "GainFileError", "load_gain_file", "save_gain_file",
            "default_gain_path", "FORMAT", "Y_NAMES", "Y_NAMES_VA", "U_NAMES"]
 
-SAMPLE_PERIOD = 0.02  # s, paper: control input update (controller sampling) every 0.02 s
+SAMPLE_PERIOD = CONTROL_PERIOD  # [s] the paper's control update (plant.paper)
 
 FORMAT = "mav-igc-gain/1"
 Y_NAMES = ("q", "theta", "h", "p", "r", "phi", "x1")

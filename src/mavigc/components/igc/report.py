@@ -7,6 +7,9 @@ import json
 from mavigc.components.igc.gains import load_gain_file
 from mavigc.components.igc.modes import mode_summary
 from mavigc.components.igc.synthesis import SAMPLE_PERIOD, discretize
+from mavigc.components.plant.paper import DESIGN_POINT
+
+_VA, _TR, _CR = DESIGN_POINT  # the paper's design point [m/s, rad/s, m/s]
 
 __all__ = ["igc_open_loop_modes", "closed_loop_modes_at", "run_modes", "PAPER_CLOSED_LOOP",
            "PAPER_OPEN_LOOP_IGC", "margins_report"]
@@ -45,7 +48,10 @@ def _clean(ms: dict) -> dict:
     return out
 
 
-def igc_open_loop_modes(params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0,
+_VA, _TR, _CR = DESIGN_POINT  # the paper's design point [m/s, rad/s, m/s]
+
+
+def igc_open_loop_modes(params=None, airspeed=_VA, turn_rate=_TR, climb_rate=_CR,
                         nav_constant=3.0) -> dict:
     """Open-loop modes of the continuous 15-state IGC model at a plant trim."""
     from mavigc.components.igc.plantmodel import design_model
@@ -54,7 +60,7 @@ def igc_open_loop_modes(params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0
     return _clean(mode_summary(m.A))
 
 
-def closed_loop_modes_at(gain_file, params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0):
+def closed_loop_modes_at(gain_file, params=None, airspeed=_VA, turn_rate=_TR, climb_rate=_CR):
     """Closed-loop modes of a gain file's F on a freshly trimmed plant model."""
     g = load_gain_file(gain_file)
     from mavigc.components.igc.designer import gain_model
@@ -65,7 +71,7 @@ def closed_loop_modes_at(gain_file, params=None, airspeed=8.0, turn_rate=0.8, cl
                                rollhold=g.kind == "rollhold"))
 
 
-def margins_report(gain_file, params=None, airspeed=8.0, turn_rate=0.8, climb_rate=1.0
+def margins_report(gain_file, params=None, airspeed=_VA, turn_rate=_TR, climb_rate=_CR
                    ) -> dict:
     """Disk margins at the plant input (each channel, all at once) and the delay margin of
     a gain file's loop at the given point ("design") and in level flight at its airspeed

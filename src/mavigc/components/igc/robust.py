@@ -31,10 +31,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mavigc.components.plant.paper import CONTROL_PERIOD
+
 __all__ = ["PoleCase", "MarginCase", "StaticCase", "GainParam", "pole_penalty",
            "margin_penalty", "static_penalty", "index"]
 
-DT = 0.02
+DT = CONTROL_PERIOD  # [s] the paper's control update (plant.paper)
 
 
 @dataclass(frozen=True)

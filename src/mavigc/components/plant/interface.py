@@ -11,7 +11,12 @@ from __future__ import annotations
 from math import pi
 
 from mavigc.components.plant.dynamics import ground_velocity
-from mavigc.components.plant.paper import INITIAL_ALTITUDE, PAPER_TRIM
+from mavigc.components.plant.paper import (
+    CONTROL_PERIOD,
+    GPS_PERIOD,
+    INITIAL_ALTITUDE,
+    PAPER_TRIM,
+)
 from mavigc.components.plant.state import STATE_UNITS, S
 from mavigc.fmi.component import Declaration, boolean, integer, real, string
 
@@ -44,7 +49,7 @@ PAPER_INITIAL = {"u": PAPER_TRIM["u"], "v": PAPER_TRIM["v"], "w": PAPER_TRIM["w"
                  "h": INITIAL_ALTITUDE, "elevator": PAPER_TRIM["elevator"],
                  "rudder": PAPER_TRIM["rudder"]}
 #: GPS sample period [s]: the paper's 1 Hz GPS
-DEFAULT_GPS_PERIOD = 1.0
+DEFAULT_GPS_PERIOD = GPS_PERIOD
 #: RK4 substep, at most [s]: within 5e-5 of each signal's scale of DOP853 (tests/test_plant.py)
 DEFAULT_SUBSTEP = 0.005
 
@@ -66,7 +71,7 @@ DECLARATION = Declaration(
     description=("150 mm MAV (Harikumar et al.): nonlinear 6-DOF rigid body, coupled "
                  "aerodynamics with propeller torque, gyroscopic and slipstream effects, "
                  "second-order servos, actuator limits, GPS held between fixes"),
-    step=0.02,
+    step=CONTROL_PERIOD,
     variable_step=True,
     variables=(
         real("elevator_cmd", "input", "rad", "elevator servo command", PAPER_TRIM["elevator"]),

@@ -7,7 +7,8 @@ in FRD body axes; 3-2-1 Euler angles).
 from __future__ import annotations
 
 __all__ = ["PAPER_TRIM", "INITIAL_ALTITUDE", "DESIGN_POINT", "PAPER_OPEN_LOOP", "STALL_SPEED",
-           "CONTROL_PERIOD", "GPS_PERIOD"]
+           "CONTROL_PERIOD", "GPS_PERIOD", "ROLL_HOLD_SWITCH", "ROLL_HOLD_BANK",
+           "REACH_RADIUS"]
 
 #: paper, table "Initial conditions used for the non-linear simulation" (straight level
 #: flight at 8 m/s): airspeed [m/s], alpha, beta, theta, phi, elevator, rudder [rad],
@@ -39,3 +40,10 @@ CONTROL_PERIOD = 0.02
 
 #: GPS fix period [s] (paper section V: 1 Hz GPS)
 GPS_PERIOD = 1.0
+
+#: Algorithm I (paper section IV-B, V): roll-hold above |rho| = 20 deg with a constant bank
+#: command of 10 deg; a waypoint is reached within r_t = 10 m (the authors' commented-out
+#: text of section IV-B: worst-case GPS error 7.5 m -> 10 m) [rad, rad, m]
+ROLL_HOLD_SWITCH = 0.3490658503988659  # 20 deg
+ROLL_HOLD_BANK = 0.17453292519943295  # 10 deg
+REACH_RADIUS = 10.0

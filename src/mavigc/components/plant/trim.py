@@ -20,6 +20,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from mavigc.components.plant.dynamics import air_data, airframe_derivatives
+from mavigc.components.plant.paper import INITIAL_ALTITUDE, PAPER_TRIM
 from mavigc.components.plant.params import PlantParams
 from mavigc.components.plant.state import N_STATES, S
 from mavigc.fmi.errors import InputError
@@ -71,7 +72,7 @@ class TrimResult:
         return np.array([self.elevator, self.rudder, self.thrust])
 
 
-def trim_state(z, airspeed: float, turn_rate: float, h: float = 20.0) -> list[float]:
+def trim_state(z, airspeed: float, turn_rate: float, h: float = INITIAL_ALTITUDE) -> list[float]:
     """Full 16-state vector for trim unknowns z (psi = 0, at the origin, altitude h)."""
     alpha, beta, phi, theta, de, dr, _t = z
     x = [0.0] * N_STATES
@@ -98,7 +99,7 @@ def _residual(z, p: PlantParams, va: float, turn: float, climb: float) -> np.nda
     return np.array([d[S.U], d[S.V], d[S.W], d[S.P], d[S.Q], d[S.R], d[S.H] - climb]) / _SCALE
 
 
-def trim(params: PlantParams, airspeed: float = 8.0, turn_rate: float = 0.0,
+def trim(params: PlantParams, airspeed: float = PAPER_TRIM["airspeed"], turn_rate: float = 0.0,
          climb_rate: float = 0.0, enforce_limits: bool = True,
          guess=None, tol: float = 1e-9) -> TrimResult:
     """Trim for airspeed [m/s], turn rate [rad/s] (positive right) and climb rate [m/s]."""

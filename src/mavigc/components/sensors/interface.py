@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from math import pi
 
+from mavigc.components.plant.paper import INITIAL_ALTITUDE
 from mavigc.components.sensors.params import CHANNELS, DEFAULTS
 from mavigc.fmi.component import Declaration, integer, real
 from mavigc.fmi.noise import MAX_SEED
@@ -65,7 +66,7 @@ DECLARATION = Declaration(
     variable_step=True,
     internal_step=_D["sample_period"],  # samples at k * sample_period
     variables=(
-        *(real(name, "input", unit, desc, 20.0 if name == "h" else 0.0)
+        *(real(name, "input", unit, desc, INITIAL_ALTITUDE if name == "h" else 0.0)
           for name, (unit, desc) in TRUTH.items()),
         real("gps_north", "output", "m",
              "GPS position north, NED (fix held until the next one is published)", 0.0),

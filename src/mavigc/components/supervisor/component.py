@@ -4,6 +4,7 @@ from mavigc.fmi.unit import ComponentUnit, NativeBuild, Section
 
 COMPONENT = ComponentUnit(
     name="supervisor", role="supervisor", package=__package__,
+    uses=("mavigc.components.plant",),  # plant.paper: the paper's numbers
     slave="WaypointSupervisorSlave",
     native=NativeBuild("c/supervisor_model.c", generate=f"{__package__}.native:sources"),
     section=Section(keys=("waypoints", "r_t"), parameters={"waypoints": "waypoints", "r_t": "r_t",

@@ -19,6 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from mavigc.components.plant.paper import (
+    CONTROL_PERIOD,
+    INITIAL_ALTITUDE,
+    PAPER_TRIM,
+    REACH_RADIUS,
+    ROLL_HOLD_BANK,
+    ROLL_HOLD_SWITCH,
+)
 from mavigc.fmi.datafile import DataFileError, Entry, parse_toml, read_entries, read_text
 from mavigc.fmi.errors import FileReadError, InputError
 
@@ -232,23 +240,23 @@ class SupervisorParams:
     """
 
     waypoints: tuple[Waypoint, ...]
-    r_t: float = 10.0
-    R_min: float = 8.0**2 / (G0 * math.tan(np.deg2rad(20.0)))
-    phi_r: float = float(np.deg2rad(10.0))
-    rho_switch: float = float(np.deg2rad(20.0))
+    r_t: float = REACH_RADIUS
+    R_min: float = PAPER_TRIM["airspeed"]**2 / (G0 * math.tan(2.0 * ROLL_HOLD_BANK))
+    phi_r: float = ROLL_HOLD_BANK
+    rho_switch: float = ROLL_HOLD_SWITCH
     on_missed: str = "continue"
     reach_check: str = "igc"
     missed_samples: int = 3
     missed_margin: float = 2.0
-    sample_period: float = 0.02
+    sample_period: float = CONTROL_PERIOD
     chi_source: str = "heading"
     rho_hysteresis: float = 0.0
     feasibility: str = "igc"
     missed_arming: str = "igc"
-    h_ref_default: float = 20.0
+    h_ref_default: float = INITIAL_ALTITUDE
     rollhold_extend: bool = False
     R_rollhold: float = 0.0
-    airspeed: float = 8.0
+    airspeed: float = PAPER_TRIM["airspeed"]
     rollhold_margin: float = 5.0
     feasibility_sin: str = "signed"
 
@@ -329,10 +337,9 @@ class SupervisorParams:
 
 _TEXT_KEYS = ("waypoints", "on_missed", "reach_check", "chi_source", "feasibility",
               "missed_arming", "feasibility_sin")
-_FILE_KEYS = ("waypoints", "r_t", "airspeed", "phi_max", "phi_r", "rho_switch", "on_missed",
-              "reach_check", "missed_samples", "missed_margin", "sample_period", "chi_source",
-              "rho_hysteresis", "feasibility", "missed_arming", "h_ref_default", "rollhold_extend",
-              "rollhold_margin", "feasibility_sin")
+_FILE_KEYS = ("waypoints", "phi_max", "on_missed", "reach_check", "missed_samples",
+              "missed_margin", "chi_source", "rho_hysteresis", "feasibility", "missed_arming",
+              "rollhold_extend", "rollhold_margin", "feasibility_sin")
 _SCHEMA = {k: Entry(text=k in _TEXT_KEYS, flag=k == "rollhold_extend") for k in _FILE_KEYS}
 
 
@@ -361,7 +368,7 @@ def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorP
     except (DataFileError, FileReadError) as exc:
         raise SupervisorParamError(str(exc)) from None
     phi_max = values.pop("phi_max")
-    values["R_min"] = min_turn_radius(values["airspeed"], phi_max)
+    values["R_min"] = min_turn_radius(overrides.get("airspeed", PAPER_TRIM["airspeed"]), phi_max)
     values["waypoints"] = parse_waypoints(values["waypoints"], f"{source}: waypoints")
     values.update(overrides)
     return SupervisorParams.from_mapping(values, source)
