@@ -2,7 +2,7 @@
  * baseline_probe: the native BaselineController's law and Python numerics, called
  * directly (tests/test_native_baseline.py); one translation unit with the FMU's sources.
  *
- *   baseline_probe hypot FILE   FILE: lines "a b" (C99 %a); prints bl_hypot(a, b) as %a
+ *   baseline_probe hypot FILE   FILE: lines "a b" (C99 %a); prints py_hypot(a, b) as %a
  *   baseline_probe step FILE    FILE: lines "l1 x[0..BL_NS) u[0..BL_N_INPUTS)" (%a, nan,
  *                               inf); prints "ok" and the next state (%a), or
  *                               "err <Type>: <text>" (bl_step, baseline.law.step)
@@ -20,7 +20,7 @@ int main(int argc, char **argv) {
         line[strcspn(line, "\n")] = '\0';
         if (strcmp(argv[1], "hypot") == 0) {
             double a = strtod(p, &end), b = strtod(end, NULL);
-            printf("%a\n", bl_hypot(a, b));
+            printf("%a\n", py_hypot(a, b));
         } else if (strcmp(argv[1], "step") == 0) {
             double x[BL_NS], u[BL_N_INPUTS], out[BL_NS];
             int k, l1 = (int)strtol(p, &end, 10);

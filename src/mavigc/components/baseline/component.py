@@ -8,7 +8,7 @@ COMPONENT = ComponentUnit(
     uses=("mavigc.components.plant",),  # plant.paper: the paper's numbers
     margins=f"{__package__}.report:component_margins",
     native=NativeBuild(
-        "c/baseline_model.c", generate=f"{__package__}.native:sources",
+        "c/baseline_model.c", generate=f"{__package__}.native:sources", uses=("mavfmu_math.c",),
         notes=("The law parameters are the packaged baseline.toml, compiled in; param_file "
                "other than '' is refused at fmi2ExitInitializationMode (use the pythonfmu "
                "BaselineController for another parameter file). guidance is 'pn' or "

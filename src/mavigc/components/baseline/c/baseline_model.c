@@ -21,7 +21,7 @@
  * associativity of + - * / are Python's), compiled without contraction, so the commands
  * are the Python law's bit for bit. The math functions are the C library's that Python's
  * math calls (sin, cos, asin, atan), except math.hypot, whose CPython algorithm is
- * reproduced (bl_hypot: as supervisor_model.c's py_hypot; the C library's hypot differs
+ * reproduced (py_hypot, the shell's mavfmu_math.c; the C library's hypot differs
  * from it in the last bit).
  */
 
@@ -34,76 +34,6 @@ typedef struct {
 
 #define MODEL_DATA_TYPE BlData
 #define BD(m) ((BlData *)(m)->md)
-
-/* ------------------------------------------------------------------ Python's math.hypot */
-/* CPython's math.hypot (Modules/mathmodule.c vector_norm: scaled, compensated sum of
- * squares, one Newton correction), the code of supervisor_model.c's py_hypot */
-typedef struct {
-    double hi, lo;
-} BlDL;
-
-static BlDL bl_fast_sum(double a, double b) {
-    BlDL r;
-    r.hi = a + b;
-    r.lo = (a - r.hi) + b;
-    return r;
-}
-
-static BlDL bl_mul(double x, double y) {
-    const double split = 134217729.0; /* 2^27 + 1 */
-    double t = x * split, xhi = t - (t - x), xlo = x - xhi, yhi, ylo;
-    BlDL r;
-    t = y * split;
-    yhi = t - (t - y);
-    ylo = y - yhi;
-    r.hi = x * y;
-    r.lo = ((xhi * yhi - r.hi) + xhi * ylo + xlo * yhi) + xlo * ylo;
-    return r;
-}
-
-static double bl_vector_norm(int n, double *vec, double max, int found_nan) {
-    double x, h, scale, csum = 1.0, frac1 = 0.0, frac2 = 0.0;
-    BlDL pr, sm;
-    int max_e, i;
-    if (isinf(max)) return max;
-    if (found_nan) return NAN;
-    if (max == 0.0 || n <= 1) return max;
-    frexp(max, &max_e);
-    if (max_e < -1023) {
-        for (i = 0; i < n; i++) vec[i] /= DBL_MIN;
-        return DBL_MIN * bl_vector_norm(n, vec, max / DBL_MIN, found_nan);
-    }
-    scale = ldexp(1.0, -max_e);
-    for (i = 0; i < n; i++) {
-        x = vec[i] * scale;
-        pr = bl_mul(x, x);
-        sm = bl_fast_sum(csum, pr.hi);
-        csum = sm.hi;
-        frac1 += pr.lo;
-        frac2 += sm.lo;
-    }
-    h = sqrt(csum - 1.0 + (frac1 + frac2));
-    pr = bl_mul(-h, h);
-    sm = bl_fast_sum(csum, pr.hi);
-    csum = sm.hi;
-    frac1 += pr.lo;
-    frac2 += sm.lo;
-    x = csum - 1.0 + (frac1 + frac2);
-    h += x / (2.0 * h);
-    return h / scale;
-}
-
-static double bl_hypot(double a, double b) {
-    double v[2], max = 0.0;
-    int k, nan_ = 0;
-    v[0] = fabs(a);
-    v[1] = fabs(b);
-    for (k = 0; k < 2; ++k) {
-        nan_ |= isnan(v[k]);
-        if (v[k] > max) max = v[k];
-    }
-    return bl_vector_norm(2, v, max, nan_);
-}
 
 /* ------------------------------------------------------------------ configuration */
 /* baseline.stepper.configure: the guidance (one of GUIDANCE_CHOICES, its message), then
@@ -193,7 +123,7 @@ static int bl_bank_command(MavInstance *m, int l1, const double *u, const double
     const BlParams *p = &BL_P;
     double eta = x[BL_S_LAST_ETA], phi, a = 0.0, lo, hi, last, rate;
     if (l1) {
-        const double vg = bl_hypot(u[BL_IN_GPS_V_NORTH], u[BL_IN_GPS_V_EAST]);
+        const double vg = py_hypot(u[BL_IN_GPS_V_NORTH], u[BL_IN_GPS_V_EAST]);
         if (bl_l1_acceleration(m, u[BL_IN_CROSS_TRACK], u[BL_IN_TRACK_ANGLE_ERROR],
                                u[BL_IN_RHO], u[BL_IN_RANGE], vg, eta, &a, &eta) != 0)
             return -1;

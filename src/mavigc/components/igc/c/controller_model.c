@@ -72,8 +72,8 @@ static int model_configure(MavInstance *m) {
     CD(m)->climb_rate_max = values[0];
     CD(m)->h_error_max = values[1];
     CD(m)->transfer_time = values[2];
-    CD(m)->range_scaling = V_range_scaling != fmi2False;
-    CD(m)->rollhold_feedforward = V_rollhold_feedforward != fmi2False;
+    CD(m)->range_scaling = V_range_scaling != MAV_FALSE;
+    CD(m)->rollhold_feedforward = V_rollhold_feedforward != MAV_FALSE;
     return 0;
 }
 
