@@ -120,7 +120,7 @@ def in_process(argv: list[str], capsys) -> tuple[int, list[str], str]:
 
 def subprocess_run(argv: list[str], box: Sandbox,
                    timeout: float = 300) -> tuple[int, list[str], str]:
-    """`python -m mission.cli argv` in the sandbox (cwd work/, TMPDIR tmp/)."""
+    """`python -m mavigc.mission.cli argv` in the sandbox (cwd work/, TMPDIR tmp/)."""
     p = subprocess.run([*MAV, *map(str, argv)], cwd=box.work, env=box.env(), capture_output=True,
                        text=True, timeout=timeout)
     return p.returncode, p.stderr.strip().splitlines(), p.stdout
@@ -151,7 +151,7 @@ def assert_component_rejects(box: Sandbox, capsys, text: str, role: str,
 
 
 def start(argv: list[str], box: Sandbox) -> subprocess.Popen:
-    """`python -m mission.cli argv` in the background, SIGINT not ignored (a shell's
+    """`python -m mavigc.mission.cli argv` in the background, SIGINT not ignored (a shell's
     background job, `make test &`, would hand it down ignored)."""
     return subprocess.Popen([*MAV, *map(str, argv)], cwd=box.work, env=box.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

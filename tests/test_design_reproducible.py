@@ -70,18 +70,18 @@ def test_only_the_design_command_reexecutes_and_only_unpinned(monkeypatch):
     monkeypatch.setattr(designenv, "_cpu_can_pin", lambda: None)
     for k in (*designenv.PINS, "NPY_DISABLE_CPU_FEATURES", designenv.ENV_SWITCH):
         monkeypatch.delenv(k, raising=False)
-    designenv.maybe_reexec(["run", "scenarios/straight.toml"], "mission.cli")
+    designenv.maybe_reexec(["run", "scenarios/straight.toml"], "mavigc.mission.cli")
     assert calls == []
-    designenv.maybe_reexec(["-v", "design", "--seed", "2"], "mission.cli")
+    designenv.maybe_reexec(["-v", "design", "--seed", "2"], "mavigc.mission.cli")
     (exe, argv, env), = calls
-    assert argv[1:] == ["-m", "mission.cli", "-v", "design", "--seed", "2"]
+    assert argv[1:] == ["-m", "mavigc.mission.cli", "-v", "design", "--seed", "2"]
     assert designenv.is_pinned(env) and env[designenv.ENV_SWITCH] == "reference"
     monkeypatch.setenv(designenv.ENV_SWITCH, "native")
-    designenv.maybe_reexec(["design"], "mission.cli")
+    designenv.maybe_reexec(["design"], "mavigc.mission.cli")
     assert len(calls) == 1
     monkeypatch.delenv(designenv.ENV_SWITCH)
     monkeypatch.setattr(designenv, "_cpu_can_pin", lambda: "not an x86-64 machine (arm64)")
-    designenv.maybe_reexec(["design"], "mission.cli")
+    designenv.maybe_reexec(["design"], "mavigc.mission.cli")
     assert len(calls) == 1
 
 
@@ -117,7 +117,8 @@ def test_quick_design_reproduces_its_stored_result(tmp_path):
     tests/reference/design_quick/ bit for bit: any change of the design code, plant data
     or screen that moves the gains fails here."""
     igc, rh = REF / "igc_gain.json", REF / "rollhold_gain.json"
-    cmd = [sys.executable, "-m", "mission.cli", "design", "--quick", "--seed", "1", "--quiet"]
+    cmd = [sys.executable, "-m", "mavigc.mission.cli", "design", "--quick", "--seed", "1",
+           "--quiet"]
     if regenerating():
         REF.mkdir(parents=True, exist_ok=True)
         p = subprocess.run([*cmd, "--out", str(igc), "--rollhold-out", str(rh)],

@@ -87,7 +87,7 @@ def test_design_method_paper_runs_and_reports(tmp_path):
     spectral radii, the margins, the linear checks and the screen, exits 1 (it does not
     pass them)."""
     out = tmp_path / "igc_gain.json"
-    p = subprocess.run([sys.executable, "-m", "mission.cli", "design", "--method", "paper",
+    p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "design", "--method", "paper",
                         "--quick", "--quiet", "--out", str(out)], capture_output=True,
                        text=True, cwd=ROOT)
     assert p.returncode == 1, p.stdout + p.stderr

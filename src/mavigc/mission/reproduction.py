@@ -1,6 +1,6 @@
 """The paper-vs-ours reproduction table, measured from mission results.
 
-    python -m mission.reproduction [--results DIR] [--markdown]
+    python -m mavigc.mission.reproduction [--results DIR] [--markdown]
 
 Reads `results/straight/` and `results/rectangle/` (written by `mav-igc run`) and
 computes, from their `timeseries.csv` and `summary.json`, the quantities the paper
@@ -123,7 +123,7 @@ def _table(title: str, rows) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mission.reproduction", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m mavigc.mission.reproduction", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--results", type=Path, default=Path("results"))
     args = ap.parse_args(argv)

@@ -8,24 +8,57 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from mavigc.components.igc.gains import FORMAT, U_NAMES, Y_NAMES
-from mavigc.components.igc.igc_model import XI, YI, IgcModel
+from mavigc.components.igc.gains import FORMAT, U_NAMES, Y_NAMES, Y_NAMES_VA
+from mavigc.components.igc.igc_model import (
+    XI,
+    YI,
+    IgcModel,
+    kinematic_guidance,
+    with_airspeed_output,
+)
+from mavigc.components.igc.margins import loop_margins
 from mavigc.components.igc.modes import continuous_poles, mode_summary
+from mavigc.components.igc.plantmodel import (
+    design_model,
+    model_at_trim,
+    perturbed_params,
+    trim_and_model,
+    trim_disturbance,
+)
+from mavigc.components.igc.robust import (
+    GainParam,
+    MarginCase,
+    PoleCase,
+    StaticCase,
+    margin_penalty,
+    pole_penalty,
+    static_penalty,
+)
+from mavigc.components.igc.robust import index as case_index
 from mavigc.components.igc.synthesis import (
     GA_COLUMN_SCALE,
     GA_ROW_SCALE,
     SAMPLE_PERIOD,
+    DesignError,
+    _verified,
+    balance,
+    certificate_fixed_f,
+    closed_loop,
     delay_augment,
     delayed_radius,
     discretize,
+    generalised_plant,
+    hinf_norm_discrete,
     plant_closed_loop_discrete,
+    solve_lmi_fixed_n,
 )
 from mavigc.components.igc.weights import Weights
 from mavigc.components.plant.paper import DESIGN_POINT
+from mavigc.components.plant.params import load_params
 
 __all__ = ["PAPER_FD", "PAPER_TRIM", "LEVEL_TRIM", "rollhold_model", "paper_fd_verdict",
            "robustness_table", "DesignSpec", "igc_cases", "rollhold_cases", "robust_index",
@@ -91,9 +124,6 @@ def gain_model(g, params=None, airspeed=DESIGN_POINT[0], turn_rate=DESIGN_POINT[
     `range_m`; the airspeed output if F has eight columns) for gains of the robust design,
     the paper's Theorem-I model otherwise (with the file's `guidance_sign`, `--method
     paper`'s +1). Returns (model, kinematic)."""
-    from mavigc.components.igc.igc_model import kinematic_guidance, with_airspeed_output
-    from mavigc.components.igc.plantmodel import design_model
-
     m = design_model(params, airspeed, turn_rate, climb_rate, g.doc.get("nav_constant", 3.0),
                      float(g.doc.get("guidance_sign", -1.0)))
     kin = g.doc.get("guidance") == "kinematic"
@@ -178,7 +208,6 @@ class DesignSpec:
     phi_r: float = float(np.deg2rad(10.0))
 
     def to_dict(self) -> dict:
-        from dataclasses import asdict
 
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
@@ -189,8 +218,6 @@ DELAY_ZETA = {0: (0.42, 0.32), 1: (0.25, 0.2), 2: (0.12, 0.1), 3: (0.05, 0.05)}
 
 
 def _kin(model: IgcModel, spec: DesignSpec, r: float | None = None) -> IgcModel:
-    from mavigc.components.igc.igc_model import kinematic_guidance, with_airspeed_output
-
     m = kinematic_guidance(model, spec.reference_range if r is None else r,
                            spec.reference_range, spec.chi_source)
     return with_airspeed_output(m) if spec.outputs == "va" else m
@@ -262,8 +289,6 @@ def _scale_b(model: IgcModel, k: np.ndarray) -> IgcModel:
 
 
 def _pole_cases(name: str, model: IgcModel, delays, slow=False, weight=1.0) -> list:
-    from mavigc.components.igc.robust import PoleCase
-
     Ad, Bd = discretize(model.A, model.B, SAMPLE_PERIOD)
     out = []
     for dl in delays:
@@ -298,8 +323,6 @@ def _ga_scale(ny: int) -> np.ndarray:
 
 def _margin_cases(spec: DesignSpec, **models: IgcModel) -> list:
     """One disk-margin case per named model (discretised at the law's sample period)."""
-    from mavigc.components.igc.robust import MarginCase
-
     out = []
     for name, m in models.items():
         Ad, Bd = discretize(m.A, m.B, SAMPLE_PERIOD)
@@ -314,32 +337,35 @@ def _limits(p) -> dict:
             "u_max": [p.elevator_max, p.rudder_max, p.thrust_max]}
 
 
-def igc_cases(params, spec: DesignSpec, quick: bool = False,
-              design_point=PAPER_TRIM, operating_point=LEVEL_TRIM) -> CaseSet:
-    """The robust IGC design problem on the loop that flies."""
-    from mavigc.components.igc.plantmodel import (
-        model_at_trim,
-        perturbed_params,
-        trim_and_model,
-        trim_disturbance,
-    )
-    from mavigc.components.igc.robust import GainParam, StaticCase
-    from mavigc.components.plant.params import load_params
-
+def _trimmed_cases(params, spec: DesignSpec, quick: bool, operating_point, second, shape):
+    """What both design problems start from: the plant data (packaged if None), the trim
+    and model at the operating point, the second named model (second = (name, trim point)),
+    their pole cases at every delay, and the spec's trims (the first two if quick) at no and
+    the longest delay; `shape` maps a kinematic model to the loop designed. Returns
+    (params, operating-point model, its trim, models by name, pole cases)."""
     params = params if params is not None else load_params()
     n_c = spec.nav_constant
     op_m, op_t = trim_and_model(params, *operating_point, n_c)
-    op = _kin(op_m, spec)
-    dp = _kin(trim_and_model(params, *design_point, n_c)[0], spec)
-    models = {"operating_point": op, "design_point": dp}
-    poles = _pole_cases("operating_point", op, spec.delays)
-    poles += _pole_cases("design_point", dp, spec.delays)
-    tail = (0, max(spec.delays))
-    trims = spec.trims[:2] if quick else spec.trims
-    for pt in trims:
-        m = _kin(trim_and_model(params, *pt, n_c)[0], spec)
+    name, point = second
+    models = {"operating_point": shape(_kin(op_m, spec)),
+              name: shape(_kin(trim_and_model(params, *point, n_c)[0], spec))}
+    poles = _pole_cases("operating_point", models["operating_point"], spec.delays)
+    poles += _pole_cases(name, models[name], spec.delays)
+    for pt in (spec.trims[:2] if quick else spec.trims):
+        m = shape(_kin(trim_and_model(params, *pt, n_c)[0], spec))
         models[f"trim{pt}"] = m
-        poles += _pole_cases(f"trim{pt}", m, tail)
+        poles += _pole_cases(f"trim{pt}", m, (0, max(spec.delays)))
+    return params, op_m, op_t, models, poles
+
+
+def igc_cases(params, spec: DesignSpec, quick: bool = False,
+              design_point=PAPER_TRIM, operating_point=LEVEL_TRIM) -> CaseSet:
+    """The robust IGC design problem on the loop that flies."""
+    params, op_m, op_t, models, poles = _trimmed_cases(
+        params, spec, quick, operating_point, ("design_point", design_point), lambda m: m)
+    n_c = spec.nav_constant
+    op, dp = models["operating_point"], models["design_point"]
+    tail = (0, max(spec.delays))
     ranges = spec.ranges[::2] if quick else spec.ranges
     for r in ranges:
         m = _kin(op_m, spec, r)
@@ -382,28 +408,11 @@ def rollhold_cases(params, spec: DesignSpec, quick: bool = False,
     at the level trim, the paper's banked climb and the trims of the spec, delays, perturbed
     plants; margins at level and at the paper's trim; the bank error at phi_ref = +-phi_r
     under mass and effectiveness perturbations (statics through the feed-forward)."""
-    from mavigc.components.igc.plantmodel import (
-        model_at_trim,
-        perturbed_params,
-        trim_and_model,
-        trim_disturbance,
-    )
-    from mavigc.components.igc.robust import GainParam, StaticCase
-    from mavigc.components.plant.params import load_params
-
-    params = params if params is not None else load_params()
+    params, _, op_t, models, poles = _trimmed_cases(
+        params, spec, quick, operating_point, ("paper_trim", PAPER_TRIM), rollhold_model)
     n_c = spec.nav_constant
-    op_m, op_t = trim_and_model(params, *operating_point, n_c)
-    op = rollhold_model(_kin(op_m, spec))
-    pp_ = rollhold_model(_kin(trim_and_model(params, *PAPER_TRIM, n_c)[0], spec))
-    models = {"operating_point": op, "paper_trim": pp_}
-    poles = _pole_cases("operating_point", op, spec.delays)
-    poles += _pole_cases("paper_trim", pp_, spec.delays)
+    op, pp_ = models["operating_point"], models["paper_trim"]
     tail = (0, max(spec.delays))
-    for pt in (spec.trims[:2] if quick else spec.trims):
-        m = rollhold_model(_kin(trim_and_model(params, *pt, n_c)[0], spec))
-        models[f"trim{pt}"] = m
-        poles += _pole_cases(f"trim{pt}", m, tail)
     u_ff, y_ff = steady_reference(op, "phi")
     ny = op.C.shape[0]
     statics = []
@@ -437,9 +446,7 @@ def rollhold_cases(params, spec: DesignSpec, quick: bool = False,
 
 def robust_index(cs: CaseSet, F: np.ndarray, grad: bool = True):
     """(J, dJ/dF, info) of a gain on a case set (J = 0: every target met)."""
-    from mavigc.components.igc.robust import index
-
-    return index(F, cs.poles, cs.margins, grad=grad, statics=cs.statics)
+    return case_index(F, cs.poles, cs.margins, grad=grad, statics=cs.statics)
 
 
 #: name prefixes of the perturbed-plant cases (left out of the first stage)
@@ -456,11 +463,9 @@ def _core(cs: CaseSet) -> CaseSet:
 def _relaxed(cs: CaseSet) -> CaseSet:
     """The homotopy's first stage: the core cases with relaxed damping (fast 0.2, slow 0.15)
     and margin (0.4 per channel, 0.2 all at once) targets: find a stabilising gain first."""
-    from dataclasses import replace as rep
-
-    poles = [rep(c, zeta_fast=min(c.zeta_fast, 0.2), zeta_slow=min(c.zeta_slow, 0.15))
+    poles = [replace(c, zeta_fast=min(c.zeta_fast, 0.2), zeta_slow=min(c.zeta_slow, 0.15))
              for c in cs.poles]
-    margins = [rep(c, alpha_channel=min(c.alpha_channel, 0.4), alpha_all=min(c.alpha_all, 0.2),
+    margins = [replace(c, alpha_channel=min(c.alpha_channel, 0.4), alpha_all=min(c.alpha_all, 0.2),
                    _R=c._R) for c in cs.margins]
     return CaseSet(poles, margins, [], cs.param, cs.models, cs.extra)
 
@@ -541,16 +546,6 @@ def robust_lmi(cs: CaseSet, F: np.ndarray, lmi_model: IgcModel, weights: Weights
     case set's affine gain set) accepted only while gamma decreases and the robust index
     stays within `tol` (a step is line-searched back towards the previous gain until it
     does). Returns (F, gamma, gamma_sweep, N, solver, status, history)."""
-    from mavigc.components.igc.synthesis import (
-        _verified,
-        balance,
-        certificate_fixed_f,
-        closed_loop,
-        generalised_plant,
-        hinf_norm_discrete,
-        solve_lmi_fixed_n,
-    )
-
     gp = generalised_plant(lmi_model, weights, tracked=tracked)
     gb = balance(gp)
     N, gam = certificate_fixed_f(gb, F, solver)
@@ -588,8 +583,6 @@ def robust_lmi(cs: CaseSet, F: np.ndarray, lmi_model: IgcModel, weights: Weights
 
 
 def _robust_report(cs: CaseSet, F: np.ndarray) -> dict:
-    from mavigc.components.igc.robust import margin_penalty, pole_penalty, static_penalty
-
     J, _, info = robust_index(cs, F, grad=False)
     missed = [c.name for c in cs.poles if pole_penalty(c, F, False)[0] > MET / 10]
     missed += [f"margins {c.name}" for c in cs.margins if margin_penalty(c, F, False)[0] > MET / 10]
@@ -608,8 +601,6 @@ def _robust_report(cs: CaseSet, F: np.ndarray) -> dict:
 def margins_at(F: np.ndarray, model: IgcModel) -> dict:
     """Disk margins per channel and all at once (D-scaled mu bound) and the delay margin at
     the plant input of `model` closed by F (igc.margins)."""
-    from mavigc.components.igc.margins import loop_margins
-
     Ad, Bd = discretize(model.A, model.B, SAMPLE_PERIOD)
     m = loop_margins(Ad, Bd, model.C, F, SAMPLE_PERIOD)
     return {k: ({kk: vv for kk, vv in v.items()} if isinstance(v, dict) else v)
@@ -618,7 +609,6 @@ def margins_at(F: np.ndarray, model: IgcModel) -> dict:
 
 def _robust_doc(kind: str, F, cs: CaseSet, spec: DesignSpec, lmi, seed, quick, t0,
                 op: IgcModel, design: IgcModel, design_name: str, search_history) -> dict:
-    from mavigc.components.igc.gains import Y_NAMES_VA
 
     F, gam, gsw, _N, solver, status, lmi_hist = lmi
     Ad, Bd = discretize(op.A, op.B, SAMPLE_PERIOD)
@@ -677,8 +667,6 @@ def design_igc_robust(params=None, spec: DesignSpec | None = None, seed: int = 1
     stage); raises DesignError when no gain meets the robust targets. candidate: take the
     (candidate+1)-th search start that meets them (the acceptance loop's next try).
     on_start(k, index): called after each search start (progress)."""
-    from mavigc.components.igc.synthesis import DesignError
-
     t0 = time.perf_counter()
     spec = spec or DesignSpec()
     cs = igc_cases(params, spec, quick, design_point, operating_point)
@@ -705,8 +693,6 @@ def design_rollhold_robust(params=None, spec: DesignSpec | None = None, seed: in
                            candidate: int = 0, on_start=None):
     """The roll-hold gain (x1 column zero, phi_ref through the steady-turn feed-forward);
     on_start as for `design_igc_robust`."""
-    from mavigc.components.igc.synthesis import DesignError
-
     t0 = time.perf_counter()
     spec = spec or DesignSpec()
     cs = rollhold_cases(params, spec, quick, operating_point)

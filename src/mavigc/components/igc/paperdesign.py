@@ -47,6 +47,7 @@ from mavigc.components.igc.synthesis import (
     gain_map,
     generalised_plant,
     hinf_norm_discrete,
+    modal_index,
     pole_region_penalty,
 )
 from mavigc.components.igc.weights import Weights
@@ -190,23 +191,8 @@ def _lyapunov_slack(g, F: np.ndarray):
 
 
 def _index(F, mats, dmats, zeta_min):
-    from mavigc.components.igc.modes import mode_summary
-    from mavigc.components.igc.synthesis import damping_index, delay_index
-
-    J = 0.0
-    for Ad, Bd, C in mats:
-        Acl = Ad + Bd @ F @ C
-        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
-        if r >= 1.0:
-            return 10.0 + 10.0 * r
-        J += damping_index(mode_summary(Acl, dt=SAMPLE_PERIOD), zeta_min)
-    for Ad, Bd, C in dmats:
-        Acl = Ad + Bd @ F @ C
-        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
-        if r >= 1.0:
-            return 5.0 + 5.0 * r
-        J += delay_index(Acl, SAMPLE_PERIOD)
-    return J
+    """The paper's GA index of F on the design loops `mats` and delayed loops `dmats`."""
+    return modal_index(F, mats, dmats, SAMPLE_PERIOD, zeta_min, (10.0, 10.0, 5.0, 5.0))
 
 
 def ga_slack(model: IgcModel, weights: Weights, tracked, seed: int, spec: PaperSpec,

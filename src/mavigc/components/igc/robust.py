@@ -40,13 +40,19 @@ DT = CONTROL_PERIOD  # [s] the paper's control update (plant.paper)
 
 
 @dataclass(frozen=True)
-class PoleCase:
-    """One sampled loop (A, B, C) closed by u = F C x, and its pole targets."""
+class _Loop:
+    """A named sampled loop (A, B, C), closed by u = F C x."""
 
     name: str
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
+
+
+@dataclass(frozen=True)
+class PoleCase(_Loop):
+    """One sampled loop and its pole targets."""
+
     delay: int = 0
     weight: float = 1.0
     radius_max: float = 0.9995
@@ -57,13 +63,9 @@ class PoleCase:
 
 
 @dataclass(frozen=True)
-class MarginCase:
-    """Disk-margin targets at the plant input of the (undelayed) loop (A, B, C)."""
+class MarginCase(_Loop):
+    """Disk-margin targets at the plant input of the (undelayed) loop."""
 
-    name: str
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
     alpha_channel: float = 0.70
     alpha_all: float = 0.36
     omega: np.ndarray = field(default_factory=lambda: np.logspace(-1.5, np.log10(155.0), 90))

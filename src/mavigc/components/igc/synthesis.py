@@ -55,6 +55,7 @@ __all__ = [
     "delay_augment",
     "delayed_radius",
     "delay_index",
+    "modal_index",
     "closed_loop",
     "hinf_norm_discrete",
     "damping_index",
@@ -229,6 +230,32 @@ def plant_closed_loop_discrete(model: IgcModel, F: np.ndarray, dt: float = SAMPL
     """Discrete 15-state closed loop A_d + B_d F C (the deployed loop, no weights)."""
     Ad, Bd = discretize(model.A, model.B, dt)
     return Ad + Bd @ F @ model.C
+
+
+def modal_index(F: np.ndarray, mats, dmats, dt: float, zeta_min: float,
+                unstable: tuple[float, float, float, float], start: float = 0.0,
+                extra=None) -> float:
+    """The GA's index of the gain F: `start` + damping_index of each loop (A, B, C) of
+    `mats` closed by u = F C x (+ extra(i, F) for loop i, if given) + delay_index of each
+    delayed loop of `dmats`. A loop that is not Schur stable (spectral radius r >= 1)
+    returns a + b r at once (undelayed; `unstable` = (a, b, c, d)), or c + d r (delayed)."""
+    a, b, c, d = unstable
+    J = start
+    for i, (Ad, Bd, C) in enumerate(mats):
+        Acl = Ad + Bd @ F @ C
+        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+        if r >= 1.0:
+            return a + b * r
+        J += damping_index(mode_summary(Acl, dt=dt), zeta_min)
+        if extra is not None:
+            J += extra(i, F)
+    for Ad, Bd, C in dmats:
+        Acl = Ad + Bd @ F @ C
+        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+        if r >= 1.0:
+            return c + d * r
+        J += delay_index(Acl, dt)
+    return J
 
 
 def damping_index(modes: dict, zeta_min: float = 0.4) -> float:
@@ -533,22 +560,10 @@ def ga_stabilising_gain(model: IgcModel, seed: int = 1, quick: bool = False,
 
     def cost(x):
         F = gmap.F(x)
-        J = 1e-3 * float(x @ x)
-        for (Ad, Bd, C), m in zip(mats, models, strict=True):
-            Acl = Ad + Bd @ F @ C
-            r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
-            if r >= 1.0:
-                return 100.0 + 100.0 * r
-            J += damping_index(mode_summary(Acl, dt=dt), zeta_min)
-            if static:
-                J += static_index(m, F)
-        for Ad, Bd, C in dmats:  # delayed loops: unstable ranks below any stable gain
-            Acl = Ad + Bd @ F @ C
-            r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
-            if r >= 1.0:
-                return 50.0 + 40.0 * r
-            J += delay_index(Acl, dt)
-        return J
+        extra = (lambda i, F: static_index(models[i], F)) if static else None
+        # delayed loops: unstable ranks below any stable gain
+        return modal_index(F, mats, dmats, dt, zeta_min, (100.0, 100.0, 50.0, 40.0),
+                           start=1e-3 * float(x @ x), extra=extra)
 
     # warm start (deterministic): L-BFGS on a smooth pole-region penalty with analytic
     # eigenvalue derivatives, from zero and from seeded points; the DE then starts from it.

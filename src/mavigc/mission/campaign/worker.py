@@ -2,7 +2,7 @@
 
 `run_task(task)` flies one run in the current process and returns its row (plain data).
 `run_isolated(task)` does the same in a helper subprocess owned by the calling thread
-(`python -m mission.campaign.worker`, started once per thread and reused): a run that
+(`python -m mavigc.mission.campaign.worker`, started once per thread and reused): a run that
 kills its process (a segfault in an FMU, os._exit, the OOM killer) or runs past the
 task's timeout costs that helper only; it is recorded as "crashed" or "timeout" with the
 reason and a new helper takes the next run. The local pool and every Dask worker thread
