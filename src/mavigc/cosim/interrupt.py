@@ -16,15 +16,23 @@ Outside `deferred()` nothing changes: SIGINT raises KeyboardInterrupt where it l
 and `terminate_like_ctrl_c()` makes SIGTERM do the same (an exception, so every
 `finally` runs), as an `Interrupted` carrying the signal number. The exit code of an
 interrupted command is 128 + the signal number: 130 (SIGINT), 143 (SIGTERM).
+
+While a command starts (`exit_at_once()`, the first thing the `mav-igc` executable does,
+before it imports anything else; `end_start_up()` before the command does any work) a
+signal ends the process at once with one line on stderr: imports and argument parsing
+hold nothing to clean up, and an exception raised inside an import would print a
+traceback. What Python does before our first line (its own start-up, a few ms) is out of
+reach: a SIGTERM there ends the process with no message.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 
 __all__ = ["PENDING", "Interrupted", "deferred", "shielded", "terminate_like_ctrl_c",
-           "restore", "signal_name", "exit_code"]
+           "restore", "signal_name", "exit_code", "exit_at_once", "end_start_up"]
 
 #: the signal received inside `deferred()` (0: none); read by the executors' tick loops
 PENDING = [0]
@@ -76,6 +84,39 @@ def restore(handler) -> None:
     """Put back the SIGTERM handler `terminate_like_ctrl_c` replaced."""
     if handler is not None and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, handler)
+
+
+_START_UP: dict[int, object] = {}  # signal -> the handler exit_at_once replaced
+
+
+def _exit_now(signum, frame):
+    os.write(2, f"mav-igc: interrupted by {signal_name(signum)} while starting; nothing "
+                "was done\n".encode())
+    os._exit(exit_code(signum))
+
+
+def exit_at_once() -> None:
+    """Until `end_start_up()`: SIGINT and SIGTERM end the process at once, one line on
+    stderr, exit 130 / 143 (main thread only; a signal ignored by whoever started us,
+    `nohup`, stays ignored)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for s in _SIGNALS:
+        old = signal.getsignal(s)
+        if old is not signal.SIG_IGN and old is not _exit_now:
+            _START_UP[s] = old
+            signal.signal(s, _exit_now)
+
+
+def end_start_up() -> None:
+    """Put back what `exit_at_once` replaced (SIGINT: KeyboardInterrupt again); a no-op
+    when it was not called (in-process callers such as the tests)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    while _START_UP:
+        s, old = _START_UP.popitem()
+        if signal.getsignal(s) is _exit_now:
+            signal.signal(s, signal.SIG_DFL if old is None else old)
 
 
 def _defer(signum, frame):

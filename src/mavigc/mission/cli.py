@@ -14,6 +14,11 @@ standard output (`| head`) ends the output, not the command: its exit code stays
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # `python -m mavigc.mission.cli`: signals first (mission.entry)
+    from mavigc.cosim.interrupt import exit_at_once
+
+    exit_at_once()
+
 import argparse
 import errno
 import importlib
@@ -156,8 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "_missing", None):
         print(f"mav-igc {args._name}: error: not available ({args._missing})", file=sys.stderr)
         return 1
-    from mavigc.cosim.interrupt import restore, signal_name, terminate_like_ctrl_c
+    from mavigc.cosim.interrupt import end_start_up, restore, signal_name, terminate_like_ctrl_c
 
+    end_start_up()  # from here a signal is an exception (cleanups run), no longer an exit
     old_term = terminate_like_ctrl_c()  # SIGTERM: an exception like Ctrl-C; cleanups run
     mod = importlib.import_module(args._module)
     run = getattr(mod, "run_" + args._name.replace("-", "_"))
@@ -207,6 +213,12 @@ def console_main() -> None:
         code = main()
     except SystemExit as exc:  # argparse: --help (0), a usage error (2)
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except KeyboardInterrupt as exc:  # outside a command's own handling: still one line
+        from mavigc.cosim.interrupt import signal_name
+
+        signum = getattr(exc, "signum", 2)
+        print(f"mav-igc: interrupted by {signal_name(signum)}", file=sys.stderr)
+        code = 128 + signum
     except BaseException:  # a bug: show it, then exit like any failure
         import traceback
 
