@@ -353,6 +353,129 @@ def test_unreachable_scheduler_is_bad_input(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+# Runs from index `MAV_TEST_GATE_FROM` on wait for the file `MAV_TEST_GATE` (in the helper
+# process that flies them): the campaign is mid-way, whatever the machine's speed, for as
+# long as the test needs. A helper whose parent died stops waiting.
+_GATE = """
+import os, time
+import mavigc.mission.campaign.worker as w
+_real = w.run_task
+def run_task(task):
+    gate = os.environ.get("MAV_TEST_GATE")
+    if gate and task["index"] >= int(os.environ["MAV_TEST_GATE_FROM"]):
+        parent = os.getppid()
+        while not os.path.exists(gate):
+            if os.getppid() != parent:
+                os._exit(3)
+            time.sleep(0.05)
+    return _real(task)
+w.run_task = run_task
+"""
+
+
+def _site(tmp_path: Path, code: str) -> dict:
+    """The environment of a process that runs `code` as its sitecustomize."""
+    site = tmp_path / "site"
+    site.mkdir(exist_ok=True)
+    (site / "sitecustomize.py").write_text(code)
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(
+        p for p in (str(site), os.environ.get("PYTHONPATH", "")) if p)}
+
+
+class _DaskCluster:
+    """A real `dask scheduler` and one `dask worker` (one thread), separate processes."""
+
+    def __init__(self, tmp_path: Path, name: str, env: dict):
+        from badinput import wait_for
+
+        dask = str(Path(sys.executable).with_name("dask"))
+        info = tmp_path / f"{name}.json"
+        self.procs = []
+        self.scheduler = subprocess.Popen(
+            [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address",
+             ":0", "--scheduler-file", str(info)], cwd=tmp_path, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
+        self.procs.append(self.scheduler)
+        wait_for(lambda: info.is_file() and "address" in info.read_text()
+                 or self.scheduler.poll() is not None, what="the scheduler file")
+        self.address = json.loads(info.read_text())["address"]
+        self.worker = subprocess.Popen(
+            [dask, "worker", "--scheduler-file", str(info), "--nthreads", "1", "--nworkers",
+             "1", "--no-dashboard"], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
+        self.procs.append(self.worker)
+
+    def close(self) -> None:
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+
+
+def test_a_lost_scheduler_records_no_run_and_resume_gives_the_uninterrupted_table(tmp_path):
+    """Kill the `dask scheduler` process mid-campaign (issue 22): the runs in flight used
+    to be appended as "crashed" (FutureCancelledError, scheduler-connection-lost), a
+    58-line traceback, and --resume kept them. Now: exit 1 and one line, only the runs
+    that finished in runs.jsonl, and --resume on a new cluster gives, byte for byte, the
+    table of the campaign run uninterrupted."""
+    pytest.importorskip("distributed")
+    from badinput import wait_for
+
+    path = _campaign(tmp_path, _MIX, runs=8)
+    ref = tmp_path / "ref"
+    run_campaign(load_campaign(path), ref, workers=1, progress=False, plots=False)
+    gate = tmp_path / "go"
+    env = {**_site(tmp_path, _GATE), "MAV_TEST_GATE": str(gate), "MAV_TEST_GATE_FROM": "3"}
+    out = tmp_path / "o"
+    runs = out / "runs.jsonl"
+    first = _DaskCluster(tmp_path, "first", env)
+    try:
+        proc = subprocess.Popen([*MAV, "campaign", str(path), "--out", str(out), "--scheduler",
+                                 first.address, "--no-plots", "--quiet"], cwd=ROOT,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        wait_for(lambda: runs.is_file() and len(runs.read_text().splitlines()) >= 3
+                 or proc.poll() is not None, what="3 rows")
+        first.scheduler.kill()  # SIGKILL: no goodbye to the client
+        first.scheduler.wait()
+        _, err = proc.communicate(timeout=600)
+    finally:
+        gate.touch()
+        first.close()
+    assert proc.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("mav-igc campaign: lost the connection to the Dask scheduler "
+                               f"{first.address}")
+    assert f"3 of 8 runs kept in {out}" in lines[0] and "--resume completes it" in lines[0]
+    kept = list(read_rows(runs))
+    assert sorted(r["index"] for r in kept) == [0, 1, 2]
+    assert len(runs.read_text().splitlines()) == 3  # nothing else appended, not even torn
+    assert json.loads((out / "summary.json").read_text())["interrupted"]
+    second = _DaskCluster(tmp_path, "second", dict(os.environ))
+    try:
+        p = subprocess.run([*MAV, "campaign", str(path), "--out", str(out), "--resume",
+                            "--scheduler", second.address, "--no-plots", "--quiet"],
+                           capture_output=True, text=True, cwd=ROOT, timeout=600)
+    finally:
+        second.close()
+    assert p.returncode == 0, p.stderr
+    assert (out / "table.csv").read_bytes() == (ref / "table.csv").read_bytes()
+    assert not json.loads((out / "summary.json").read_text())["interrupted"]
+
+
+def test_rows_of_runs_cut_off_by_a_lost_scheduler_are_not_results(tmp_path):
+    """runs.jsonl written before issue 22 holds "crashed" rows for the runs a lost
+    scheduler cut off: read as not run (resume runs them), a real crash still counts."""
+    lost = {"index": 1, "status": "crashed", "reason": "Dask task failed: FutureCancelledError"
+            ": mav-igc-x-1 cancelled for reason: scheduler-connection-lost."}
+    crash = {"index": 2, "status": "crashed", "reason": "worker process died (killed by "
+             "SIGSEGV)"}
+    ok = {"index": 0, "status": "complete", "reason": ""}
+    f = tmp_path / "runs.jsonl"
+    f.write_text("".join(json.dumps(r) + "\n" for r in (ok, lost, crash)))
+    assert [r["index"] for r in read_rows(f)] == [0, 2]
+
+
 _SABOTAGE = """
 import os, signal, time
 import mavigc.mission.campaign.worker as w

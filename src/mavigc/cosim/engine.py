@@ -234,7 +234,13 @@ def _load(system: System, instances, sink, layout: _Layout, options: RunOptions)
         inst = instances[c.role]
         itf = inst.itf
         with shielded():  # the folder is made, then named: keep the two together
-            inst.unzipdir, inst.owned = _unzip(itf.path)
+            try:  # a failed extraction removes its folder (_extract)
+                inst.unzipdir, inst.owned = _unzip(itf.path)
+            except Exception as exc:  # BadZipFile (cut short), OSError, zlib.error
+                raise SystemError_(f"component '{c.role}': FMU {itf.path} cannot be "
+                                   f"extracted ({type(exc).__name__}: {exc}); it was read as "
+                                   "an FMU a moment ago: did it change (a build writing "
+                                   "it)?") from None
         fmi3 = itf.fmi_version == "3.0"
         key = (inst.unzipdir, itf.guid, itf.model_identifier, c.role, fmi3)
         slaves = _SLAVES if (not inst.owned and options.fmi_call_logger is None) else None

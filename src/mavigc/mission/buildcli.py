@@ -116,7 +116,14 @@ def run_build(args: argparse.Namespace) -> int:
         def build_one(name):
             (path,) = build_all(out, [name])
             return path
+    from mavigc.mission.outlock import hold
+
     check_dir_out(out)
+    with hold(out):  # one writer per folder
+        return _build(names, build_one)
+
+
+def _build(names, build_one) -> int:
     failed = []
     for name in names:
         try:

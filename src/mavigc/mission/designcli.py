@@ -79,6 +79,15 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
                         "options); writes nothing; exit 1 on a difference")
 
 
+#: how long one candidate took, with the conditions (issue 22: a bare "about 40 s" took
+#: 171 s at load 6-18). No estimate is scaled from them: a single-thread speed probe was
+#: tried and measured 1.2x slower where the design took 3.6x longer (its solvers share
+#: the cores), so the figures are given as measured, beside the load now.
+_MEASURED = {"quick": "measured 17 s on this project's idle 2-core VM (load 0.7-1.0) and 59 s "
+                      "at load 4.1-5.0, 2026-12-25",
+             "full": "measured 31 s on this project's idle 2-core VM (load 1.0-1.6), "
+                     "2026-12-25"}
+
 #: default output: a results folder, never the packaged gains (regenerate those on purpose
 #: with --out src/mavigc/components/igc/data/igc_gain.json, then re-run the missions and make test)
 _DEFAULT_OUT = Path("results") / "design" / "igc_gain.json"
@@ -99,8 +108,11 @@ def packaged_pair(args) -> tuple[Path, Path]:
 
 
 def run_design(args) -> int:
+    from mavigc.mission.extras import require
+
+    require("design", "mav-igc design")  # before any work: cvxpy and clarabel are an extra
     if not getattr(args, "check", False):
-        return _run_design(args)
+        return _locked(args, _run_design)
     import json
 
     from mavigc.mission.designenv import VOLATILE, compare_docs
@@ -123,6 +135,24 @@ def run_design(args) -> int:
         docs = [(json.loads(a.read_text()), json.loads(b.read_text()))
                 for a, b in zip(stored, new, strict=True)]
     return _report_check(stored, docs, VOLATILE, compare_docs)
+
+
+def _locked(args, design) -> int:
+    """`design(args)` holding the locks of its two gain files (mission.outlock: a second
+    design writing them is refused)."""
+    import contextlib
+
+    from mavigc.fmi.paths import check_file_out
+    from mavigc.mission.outlock import hold
+
+    out = check_file_out(Path(args.out) if args.out else _DEFAULT_OUT)
+    rh_out = check_file_out(Path(args.rollhold_out) if args.rollhold_out
+                            else out.with_name("rollhold_gain.json"), "--rollhold-out")
+    with contextlib.ExitStack() as locks:
+        locks.enter_context(hold(out))
+        if rh_out.resolve() != out.resolve():
+            locks.enter_context(hold(rh_out, "--rollhold-out"))
+        return design(args)
 
 
 def _report_check(stored, docs, volatile, compare) -> int:
@@ -195,9 +225,11 @@ def _run_design(args) -> int:
     previous = None
     ui = Console(quiet=getattr(args, "quiet", False))
     n_screen = len(screen_cases((), args.quick))
+    from mavigc.mission.progress import load_now
+
     ui.begin("design" + (" --quick" if args.quick else ""), stages=None,
-             expected_s=40.0 if args.quick else 150.0,
-             note=f"per candidate: IGC gain, roll-hold gain, {n_screen} screening flights")
+             note=f"per candidate: IGC gain, roll-hold gain, {n_screen} screening flights; "
+                  f"{_MEASURED['quick' if args.quick else 'full']}; here now: {load_now()}")
     for attempt in range(args.attempts):
         try:
             with ui.stage(f"candidate {attempt}: IGC gain (robust search, LMI)", None,
@@ -266,9 +298,17 @@ def _run_design(args) -> int:
 
 
 def _mode(m: dict) -> str:
-    """'36.6 rad/s zeta 0.475' for an oscillatory mode, its real pole(s) otherwise."""
-    if m.get("wn") is not None and math.isfinite(m["wn"]):
-        return f"{m['wn']:.1f} rad/s zeta {m['zeta']:.3f}"
+    """'36.6 rad/s zeta 0.475' for an oscillatory mode; an over-damped one (one real pole
+    of the pair: no oscillation, so no zeta) and real poles said as such."""
+    zeta = m.get("zeta")
+    if m.get("wn") is not None and math.isfinite(m["wn"]) and zeta is not None \
+            and math.isfinite(zeta):
+        return f"{m['wn']:.1f} rad/s zeta {zeta:.3f}"
+    pole = m.get("pole")
+    if m.get("wn") is not None and math.isfinite(m["wn"]) and pole is not None \
+            and math.isfinite(pole):
+        return (f"over-damped: real pole {pole:.2f} 1/s (the pair split into real poles: "
+                "no oscillation, no zeta)")
     poles = [p for p in (m.get("poles") or ([[m["pole"], 0.0]] if m.get("pole") is not None
                                             else [])) if math.isfinite(p[0])]
     return ("real pole(s) " + ", ".join(f"{p[0]:.2f} 1/s" for p in poles)) if poles \
@@ -292,6 +332,10 @@ def _print(doc, rdoc, out, rh_out, point, attempt, wall, sc) -> None:
     print(f"accepted: candidate {attempt}, {sc['flights']} screening flights (Gauss-Seidel and "
           f"Jacobi, nominal and perturbed) all complete; design point {point}; "
           f"{wall:.0f} s")
+    print("fly them: put these lines in a scenario (e.g. a copy of scenarios/rectangle.toml),"
+          " then mav-igc run it:")
+    print(f"  [controller]\n  gain_file = \"{Path(out).resolve()}\"")
+    print(f"  [controller.parameters]\n  rollhold_gain_file = \"{Path(rh_out).resolve()}\"")
 
 
 def _run_paper(args, params, out: Path, rh_out: Path, point) -> int:

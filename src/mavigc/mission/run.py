@@ -29,7 +29,8 @@ from mavigc.cosim.interrupt import deferred
 from mavigc.cosim.result import RunResult
 from mavigc.fmi.component import Stepper
 from mavigc.fmi.errors import InputError, OutputPathError
-from mavigc.mission.errors import ParameterRejectedError
+from mavigc.mission.errors import ParameterRejectedError, ScenarioError
+from mavigc.mission.outlock import hold
 from mavigc.mission.plots import PlotContext
 from mavigc.mission.results import check_out_dir, summarize, write_results
 from mavigc.mission.scenario import Scenario, build_system, load_scenario, supervisor_r_t
@@ -133,6 +134,13 @@ def run_scenario(path: Path | str, out: Path | str | None = None,
     system, options = build_system(scenario, direct=direct)
     out_dir = Path(out) if out is not None else default_out_dir(scenario)
     check_out_dir(out_dir)  # before the run: a bad --out must not cost a mission
+    with hold(out_dir):  # one writer per folder: a second run --out here is refused
+        return _run(path, scenario, system, options, out_dir, progress, plots, direct,
+                    console)
+
+
+def _run(path, scenario, system, options, out_dir, progress, plots, direct,
+         console) -> MissionRun:
     if progress is None:
         progress = sys.stderr.isatty()
     options = replace(options, progress=progress)
@@ -149,7 +157,10 @@ def run_scenario(path: Path | str, out: Path | str | None = None,
             result = _direct(path, system, options)
         else:
             with _held_logs() as held:
-                result = run_system(system, options)
+                try:
+                    result = run_system(system, options)
+                except InputError as exc:  # an FMU that changed after it was checked
+                    raise ScenarioError(f"{path}: {exc}") from None
                 rejected = _rejection(path, result)
                 if rejected is None:
                     held.replay()  # the FMU and engine log lines, in order, after the run

@@ -202,6 +202,13 @@ def export_ssp(scenario_path: Path | str, out: Path | str | None = None) -> Path
     system, _options = build_system(scenario)
     out = Path(out) if out is not None else Path(f"{scenario.name}.ssp")
     _check_out(out)
+    from mavigc.mission.outlock import hold
+
+    with hold(out):  # one writer per file
+        return _write(scenario, system, out)
+
+
+def _write(scenario, system, out: Path) -> Path:
     root = build_ssd(scenario, system)
     xml = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,8 +1,10 @@
 """`mav-igc campaign CAMPAIGN.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
 [--resume] [--runs N] [--runner native|direct|fmu] [--quiet] [--timeseries] [--no-plots]`.
 
-Exit codes: 0 every run finished (whatever their outcomes: they are in the table), 2 bad
-input (one line naming the file and key; nothing written), 130 interrupted by Ctrl-C
+Exit codes: 0 every run finished (whatever their outcomes: they are in the table), 1 the
+Dask scheduler was lost or a file could not be written (a full disk; one line naming it:
+what finished is kept, --resume completes it), 2 bad input (one line naming the file and
+key; nothing written; also another writer holding --out), 130 interrupted by Ctrl-C
 (SIGINT), 143 by SIGTERM (what finished is kept and reported; --resume completes it), as
 `mav-igc run` (cosim.interrupt).
 """
@@ -68,6 +70,13 @@ def run_campaign(args: argparse.Namespace) -> int:
         ci = "" if lo is None else f", 95 % CI {100 * lo:.1f}-{100 * hi:.1f} %"
         print(f"{camp.name}: {res.summary['finished']} of {camp.runs} runs, {s['complete']} "
               f"complete ({rate}{ci}); {res.out_dir}", file=sys.stdout)
+    if res.lost:
+        where = res.summary["timing"].get("scheduler") or "of the campaign"
+        print(f"mav-igc campaign: lost the connection to the Dask scheduler {where} "
+              f"({res.lost}); {res.summary['finished']} of {camp.runs} runs kept in "
+              f"{res.out_dir}, the runs in flight not recorded (--resume completes it)",
+              file=sys.stderr)
+        return 1
     if res.interrupted:
         print(f"mav-igc campaign: interrupted by {signal_name(got[0])}; "
               f"{res.summary['finished']} of {camp.runs} runs kept in {res.out_dir} "

@@ -22,6 +22,7 @@ of workers or the order runs finish in.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import json
 import logging
 import os
@@ -55,6 +56,7 @@ class CampaignRun:
     summary: dict[str, Any]
     ran: int  # runs executed by this call
     interrupted: bool
+    lost: str | None = None  # the Dask scheduler was lost: why (the campaign stopped)
 
 
 def default_out_dir(campaign: Campaign) -> Path:
@@ -177,37 +179,87 @@ def connect(address: str):
                          f"({type(exc).__name__}: {exc})") from None
 
 
-def _dask(tasks: Iterator[dict], client, window: int, prefix: str):
-    from distributed import as_completed
+class SchedulerLost(Exception):
+    """The Dask scheduler went away (killed, its machine gone, the network): the runs in
+    flight did not finish, so they are not results; the campaign stops, resumable. The
+    text is one line (distributed's messages span several)."""
 
-    by_future: dict[Any, dict] = {}
+    def __init__(self, why: str):
+        lines = [ln.strip() for ln in str(why).splitlines() if ln.strip()]
+        super().__init__(lines[0][:200] if lines else "connection lost")
+
+
+_POLL_S = 1.0  # [s] how often the Dask backend checks that its client is still connected
+
+
+def _client_lost(client) -> str | None:
+    """Why the client can no longer run tasks (None: it can)."""
+    status = getattr(client, "status", "running")
+    return None if status in ("running", "newly-created") else f"client {status}"
+
+
+def _dask(tasks: Iterator[dict], client, window: int, prefix: str):
+    """Yield (row, series) as the cluster finishes runs; `SchedulerLost` when the scheduler
+    goes away (a run in flight then is never recorded: it is "not run", and --resume
+    runs it). A failed task with the client still connected (the Dask worker process died
+    under it: KilledWorker) is a "crashed" row, as a crashed helper is."""
+    from concurrent.futures import CancelledError
+
+    from distributed import wait as dask_wait
+
+    pending: dict[Any, dict] = {}
 
     def submit(task):
-        f = client.submit(run_isolated, task, key=f"{prefix}-{task['index']}", pure=False)
-        by_future[f] = task
-        return f
+        try:
+            f = client.submit(run_isolated, task, key=f"{prefix}-{task['index']}", pure=False)
+        except Exception as exc:  # ClosedClientError, CommClosedError, ...
+            raise SchedulerLost(f"{type(exc).__name__}: {exc}") from None
+        pending[f] = task
 
     it = iter(tasks)
-    first = [submit(t) for _, t in zip(range(window), it, strict=False)]
-    current = client.as_current()  # as_completed finds the client through it
+    for _, t in zip(range(window), it, strict=False):
+        submit(t)
+    current = client.as_current()  # distributed.wait finds the client through it
     current.__enter__()
-    ac = as_completed(first)
     try:
-        for f in ac:
-            task = by_future.pop(f)
+        while pending:
+            lost = _client_lost(client)
+            if lost:
+                raise SchedulerLost(lost)
             try:
-                res = f.result()
-            except Exception as exc:  # the Dask worker itself was lost (KilledWorker, ...)
-                res = (failure_row(task, "crashed", f"Dask task failed: "
-                                   f"{type(exc).__name__}: {exc}"[:400]), None)
-            f.release()
-            yield res
-            nxt = next(it, None)
-            if nxt is not None:
-                ac.add(submit(nxt))
+                done, _ = dask_wait(list(pending), timeout=_POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            except Exception as exc:  # the client's event loop went with the connection
+                lost = _client_lost(client)
+                if lost:
+                    raise SchedulerLost(f"{lost}; {type(exc).__name__}") from None
+                raise
+            for f in sorted(done, key=lambda f: pending[f]["index"]):
+                task = pending.pop(f)
+                try:
+                    res = f.result()
+                except CancelledError:  # we cancel nothing: the connection was lost
+                    raise SchedulerLost(f"{_client_lost(client) or 'client running'}; run "
+                                        f"{task['index']} cancelled") from None
+                except Exception as exc:
+                    lost = _client_lost(client)
+                    if lost:
+                        raise SchedulerLost(f"{lost}; run {task['index']}: "
+                                            f"{type(exc).__name__}") from None
+                    res = (failure_row(task, "crashed", f"Dask task failed: "
+                                       f"{type(exc).__name__}: {exc}"[:400]), None)
+                f.release()
+                yield res
+                nxt = next(it, None)
+                if nxt is not None:
+                    submit(nxt)
     finally:
-        for f in list(by_future):
-            f.cancel()
+        for f in list(pending):
+            try:
+                f.cancel()
+            except Exception:  # the client is closed: nothing to cancel
+                pass
         current.__exit__(None, None, None)
 
 
@@ -225,7 +277,12 @@ def run_campaign(campaign: Campaign, out: Path | str | None = None, *, workers: 
     failures on a terminal, a start and an end line in a log); None: one made from
     progress (None: a bar on a terminal; False: nothing shown; True: a bar always).
     KeyboardInterrupt stops it: what finished is kept and reported (interrupted=True).
+    A lost Dask scheduler stops it the same way (`CampaignRun.lost` says why): the runs
+    in flight are not recorded, --resume runs them. The folder is locked for the whole
+    call (`mission.outlock`): a second writer is refused.
     """
+    from mavigc.fmi.paths import check_dir_out
+    from mavigc.mission.outlock import hold
     from mavigc.mission.progress import Console
 
     ui = console if console is not None else Console(quiet=progress is False, bars=progress)
@@ -234,61 +291,166 @@ def run_campaign(campaign: Campaign, out: Path | str | None = None, *, workers: 
     scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
-    client = connect(scheduler) if scheduler else None
+    check_dir_out(out_dir)  # its messages before the lock's
+    with hold(out_dir):  # one writer: a second campaign or --resume here is refused
+        client = connect(scheduler) if scheduler else None
+        quiet = _QuietDask() if client is not None else contextlib.nullcontext()
+        try:
+            with quiet:
+                return _run(campaign, out_dir, ui, client, scheduler, workers, resume,
+                            timeseries, plots)
+        finally:
+            if client is not None:
+                with quiet:
+                    _close(client)
+
+
+class _QuietDask:
+    """distributed's own log records (its reconnect attempts and their tracebacks when the
+    scheduler goes away) are not for a person: the campaign says what happened in one
+    line. With -v (DEBUG) they are kept."""
+
+    def __enter__(self):
+        self.handlers = []
+        if logging.getLogger().getEffectiveLevel() > logging.DEBUG:
+            self.handlers = list(logging.getLogger().handlers)
+            for h in self.handlers:
+                h.addFilter(self.filter)
+        return self
+
+    @staticmethod
+    def filter(record: logging.LogRecord) -> bool:
+        return not (record.name == "distributed" or record.name.startswith("distributed."))
+
+    def __exit__(self, *exc):
+        for h in self.handlers:
+            h.removeFilter(self.filter)
+        return False
+
+
+def _close(client) -> None:
+    """Close a Dask client; one whose scheduler is gone must not hang us or print."""
     try:
-        done = _prepare(campaign, out_dir, resume)
-        todo = [i for i in range(campaign.runs) if i not in done]
-        n_workers = workers or len(os.sched_getaffinity(0))
-        failures = 0
-        for r in read_rows(out_dir / "runs.jsonl"):
-            failures += r["status"] != "complete"
-        where = (f"the Dask cluster at {scheduler}" if client is not None else
-                 f"{min(n_workers, max(1, len(todo)))} local worker(s)")
-        ui.say(f"campaign {campaign.name}: {len(todo)} of {campaign.runs} runs to do"
-               + (f" ({len(done)} done already)" if done else "")
-               + f", runner {campaign.runner_label()}, on {where}; results in {out_dir}/")
-        bar = ui.stage("runs", total=campaign.runs, unit="run", initial=len(done))
-        bar.advance(0, failures=failures)
-        tasks = (campaign.task(campaign.run(i), timeseries) for i in todo)
-        if client is not None:
-            window = max(4, 2 * sum(client.nthreads().values()))
-            stream = _dask(tasks, client, window, f"mav-igc-{campaign.digest[:10]}")
-        else:
-            stream = _local(tasks, min(n_workers, max(1, len(todo))))
-        ran = 0
-        interrupted = False
-        t_start = time.perf_counter()
-        with open(out_dir / "runs.jsonl", "a", encoding="utf-8") as f:
-            last_sync = time.monotonic()
+        client.close(timeout=5)
+    except Exception:  # already closed, the scheduler gone: nothing to release
+        pass
+
+
+def _run(campaign, out_dir, ui, client, scheduler, workers, resume, timeseries,
+         plots) -> CampaignRun:
+    done = _prepare(campaign, out_dir, resume)
+    todo = [i for i in range(campaign.runs) if i not in done]
+    n_workers = workers or len(os.sched_getaffinity(0))
+    failures = 0
+    for r in read_rows(out_dir / "runs.jsonl"):
+        failures += r["status"] != "complete"
+    where = (f"the Dask cluster at {scheduler}" if client is not None else
+             f"{min(n_workers, max(1, len(todo)))} local worker(s)")
+    ui.say(f"campaign {campaign.name}: {len(todo)} of {campaign.runs} runs to do"
+           + (f" ({len(done)} done already)" if done else "")
+           + f", runner {campaign.runner_label()}, on {where}; results in {out_dir}/")
+    bar = ui.stage("runs", total=campaign.runs, unit="run", initial=len(done))
+    bar.advance(0, failures=failures)
+    tasks = (campaign.task(campaign.run(i), timeseries) for i in todo)
+    if client is not None:
+        window = max(4, 2 * sum(client.nthreads().values()))
+        stream = _dask(tasks, client, window, f"mav-igc-{campaign.digest[:10]}")
+    else:
+        stream = _local(tasks, min(n_workers, max(1, len(todo))))
+    ran = 0
+    interrupted = False
+    lost = None
+    t_start = time.perf_counter()
+    runs = _Rows(out_dir / "runs.jsonl")
+    try:
+        for row, series in stream:
             try:
-                for row, series in stream:
-                    if series is not None:
-                        _write_series(out_dir, row["index"], series)
-                    f.write(json.dumps(row, allow_nan=False) + "\n")
-                    f.flush()
-                    if time.monotonic() - last_sync > _FSYNC_S:
-                        os.fsync(f.fileno())
-                        last_sync = time.monotonic()
-                    ran += 1
-                    failures += row["status"] != "complete"
-                    bar.advance(1, failures=failures)
-            except KeyboardInterrupt:
-                interrupted = True
-                stream.close()
-            finally:
-                os.fsync(f.fileno())
-                bar.finish(f"{ran} run(s) this call, {failures} not complete in all")
-                bar.close("stopped" if interrupted else
-                          "done" if sys.exc_info()[0] is None else "failed")
-        wall = time.perf_counter() - t_start
+                if series is not None:
+                    _write_series(out_dir, row["index"], series)
+                runs.append(row)
+            except OSError as exc:
+                raise _WriteFailed(exc) from None
+            ran += 1
+            failures += row["status"] != "complete"
+            bar.advance(1, failures=failures)
+    except KeyboardInterrupt:
+        interrupted = True
+        stream.close()
+    except SchedulerLost as exc:
+        interrupted = True
+        lost = str(exc)
+        stream.close()
+    except _WriteFailed as exc:  # runs.jsonl or a time series could not be written
+        stream.close()
+        runs.close(quiet=True)
+        bar.close("failed")
+        raise _write_failure(exc.error, campaign, out_dir) from None
     finally:
-        if client is not None:
-            client.close()
-    with ui.status(f"writing {out_dir}/ (table, summary"
-                   + (", plots)" if (campaign.plots if plots is None else plots) else ")")):
-        summary = _report(campaign, out_dir, interrupted, plots, wall, ran, client,
-                          n_workers, scheduler)
-    return CampaignRun(campaign, out_dir, summary, ran, interrupted)
+        runs.close(quiet=sys.exc_info()[0] is not None)
+        bar.finish(f"{ran} run(s) this call, {failures} not complete in all")
+        bar.close("stopped" if interrupted else
+                  "done" if sys.exc_info()[0] is None else "failed")
+    wall = time.perf_counter() - t_start
+    with_plots = campaign.plots if plots is None else plots
+    with ui.status(f"writing {out_dir}/ (table, summary" + (", plots)" if with_plots else ")")):
+        try:
+            summary = _report(campaign, out_dir, interrupted, plots, wall, ran, client,
+                              n_workers, scheduler)
+        except OSError as exc:
+            raise _write_failure(exc, campaign, out_dir) from None
+    return CampaignRun(campaign, out_dir, summary, ran, interrupted, lost)
+
+
+class _WriteFailed(Exception):
+    def __init__(self, error: OSError):
+        super().__init__(str(error))
+        self.error = error
+
+
+class _Rows:
+    """runs.jsonl, appended one whole line per os.write (O_APPEND): a failed write (a full
+    disk) leaves at most a torn last line, which --resume drops; fsync'd at least every
+    `_FSYNC_S` and at the end."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        self.last_sync = time.monotonic()
+
+    def append(self, row: dict) -> None:
+        data = memoryview((json.dumps(row, allow_nan=False) + "\n").encode("utf-8"))
+        try:
+            while data:
+                data = data[os.write(self.fd, data):]
+            if time.monotonic() - self.last_sync > _FSYNC_S:
+                os.fsync(self.fd)
+                self.last_sync = time.monotonic()
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+
+    def close(self, quiet: bool = False) -> None:
+        if self.fd is None:
+            return
+        fd, self.fd = self.fd, None
+        try:
+            os.fsync(fd)
+        except OSError as exc:
+            if not quiet:
+                raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+        finally:
+            os.close(fd)
+
+
+def _write_failure(exc: OSError, campaign: Campaign, out_dir: Path) -> OSError:
+    """One line for a write that failed (a full disk): the file, why, what is kept and
+    that --resume completes it once there is room (the CLI prints it, exit 1)."""
+    kept = sum(1 for _ in read_rows(out_dir / "runs.jsonl"))
+    where = exc.filename or out_dir
+    what = (f"the {kept} of {campaign.runs} runs finished are kept in "
+            f"{out_dir / 'runs.jsonl'}" if kept < campaign.runs else
+            f"every run is kept in {out_dir / 'runs.jsonl'}")
+    return OSError(exc.errno, f"cannot write ({exc.strerror or exc}); {what}; make room, "
+                   "then --resume completes it", str(where))
 
 
 def _report(campaign, out_dir, interrupted, plots, wall, ran, client, n_workers, scheduler):
@@ -314,6 +476,9 @@ def _write_series(out_dir: Path, index: int, series: dict) -> None:
         write_csv(Path(tmp), SimpleNamespace(**series))
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

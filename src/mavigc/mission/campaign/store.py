@@ -11,21 +11,38 @@ from pathlib import Path
 __all__ = ["read_rows", "write_atomic"]
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write `path` whole or not at all (a temporary file, then a rename)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Write `path` whole or not at all (a temporary file, then a rename). An OSError
+    (a full disk) names `path`, not the temporary file."""
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
+    try:
+        with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w",
+                       **({} if isinstance(text, bytes) else {"encoding": "utf-8"})) as f:
             f.write(text)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
+def _lost_connection(row: dict) -> bool:
+    """A row written for a run cut off by a lost Dask scheduler (before issue 22 such runs
+    were recorded as "crashed"): not a result; the run is done again."""
+    reason = str(row.get("reason") or "")
+    return row.get("status") == "crashed" and reason.startswith("Dask task failed:") and (
+        "scheduler-connection-lost" in reason or "ClosedClientError" in reason)
+
+
 def read_rows(path: Path, keep_track: bool = False) -> Iterator[dict]:
-    """The rows of a runs.jsonl, first row per index; a torn or bad line is skipped."""
+    """The rows of a runs.jsonl, first row per index; a torn or bad line is skipped, and so
+    is a run cut off by a lost Dask scheduler (`_lost_connection`)."""
     seen: set[int] = set()
     if not path.is_file():
         return
@@ -38,7 +55,7 @@ def read_rows(path: Path, keep_track: bool = False) -> Iterator[dict]:
                 idx = int(row["index"])
             except (ValueError, KeyError, TypeError):
                 continue
-            if idx in seen:
+            if idx in seen or _lost_connection(row):
                 continue
             seen.add(idx)
             if not keep_track:

@@ -35,7 +35,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run_task", "run_isolated", "Helper", "failure_row", "STATUSES", "METRICS"]
+__all__ = ["run_task", "run_isolated", "Helper", "failure_row", "STATUSES", "METRICS",
+           "remove_stale_helper_folders"]
 
 log = logging.getLogger(__name__)
 
@@ -282,8 +283,70 @@ def _recv(fd: int, deadline: float | None = None) -> Any:
     return pickle.loads(body)
 
 
+_HELPER_PREFIX = "mav-igc-helper-"
+
+
+def _helper_tmp(parent: int) -> str:
+    """A new TMPDIR for a helper of process `parent`: mav-igc-helper-<parent pid>-XXXX."""
+    return tempfile.mkdtemp(prefix=f"{_HELPER_PREFIX}{parent}-")
+
+
+def remove_stale_helper_folders(tmpdir: str | None = None) -> list[str]:
+    """Remove the helper TMPDIRs (`_helper_tmp`) of processes that are gone (a campaign
+    killed with SIGKILL cannot remove its own), ours only; returns what it removed."""
+    tmpdir = tmpdir or tempfile.gettempdir()
+    removed = []
+    try:
+        entries = list(os.scandir(tmpdir))
+    except OSError:
+        return removed
+    for e in entries:
+        if not e.name.startswith(_HELPER_PREFIX):
+            continue
+        pid = e.name[len(_HELPER_PREFIX):].split("-", 1)[0]
+        if not pid.isdigit():
+            continue  # an older version's name: whose it is cannot be told
+        try:
+            if not e.is_dir(follow_symlinks=False) or e.stat().st_uid != os.getuid():
+                continue
+            os.kill(int(pid), 0)
+            continue  # its campaign still runs
+        except ProcessLookupError:
+            pass
+        except OSError:  # PermissionError: another user's live process; gone: skip
+            continue
+        shutil.rmtree(e.path, ignore_errors=True)
+        removed.append(e.path)
+    return removed
+
+
+def _watch_parent(parent: int, tmp: str | None) -> None:
+    """Thread of the helper: when the process that started it is gone (SIGKILL: it could
+    not say so), remove this helper's TMPDIR and end at once; nobody reads the result."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            if tmp:
+                shutil.rmtree(tmp, ignore_errors=True)
+            os._exit(0)
+
+
 def _serve() -> int:
-    """The helper's loop: tasks in on stdin, (row, series) out on the original stdout."""
+    """The helper's loop: tasks in on stdin, (row, series) out on the original stdout. Its
+    own TMPDIR goes when it ends, however it ends (its parent gone: a broken pipe, the
+    watch thread), but a SIGKILL (`remove_stale_helper_folders`)."""
+    parent = int(os.environ.get("MAV_IGC_HELPER_PARENT", os.getppid()))
+    tmp = os.environ.get("TMPDIR") if os.environ.get("MAV_IGC_HELPER_OWNS_TMPDIR") else None
+    threading.Thread(target=_watch_parent, args=(parent, tmp), daemon=True,
+                     name="parent-watch").start()
+    try:
+        return _serve_loop()
+    finally:
+        if tmp:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _serve_loop() -> int:
     out = os.dup(1)
     os.dup2(2, 1)  # anything printed by a component goes to our stderr, not the protocol
     sys.stdout = sys.stderr
@@ -324,8 +387,11 @@ class Helper:
         # its own TMPDIR: what a helper killed mid-run leaves there (the FMUs fmpy
         # extracted, a run's scaled plant file) goes with the folder
         self._drop_tmp()
-        self.tmp = tempfile.mkdtemp(prefix="mav-igc-helper-")
+        _clean_stale_once()
+        self.tmp = _helper_tmp(os.getpid())
         env["TMPDIR"] = self.tmp
+        env["MAV_IGC_HELPER_PARENT"] = str(os.getpid())
+        env["MAV_IGC_HELPER_OWNS_TMPDIR"] = "1"
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "mavigc.mission.campaign.worker"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, stderr=self.err, env=env, start_new_session=True)
@@ -412,6 +478,18 @@ class Helper:
 _LOCAL = threading.local()
 _ALL: list[Helper] = []
 _ALL_LOCK = threading.Lock()
+_CLEANED: list[bool] = []
+
+
+def _clean_stale_once() -> None:
+    """`remove_stale_helper_folders` once per process (before its first helper)."""
+    with _ALL_LOCK:
+        if _CLEANED:
+            return
+        _CLEANED.append(True)
+    removed = remove_stale_helper_folders()
+    if removed:
+        log.debug("removed %d stale helper folder(s): %s", len(removed), removed)
 
 
 def run_isolated(task: dict) -> tuple[dict, dict | None]:
