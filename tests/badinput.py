@@ -102,7 +102,8 @@ class Sandbox:
             assert self._tree(self.inp) == self._inputs, "the inputs changed"
         for o in outputs:
             assert not os.path.lexists(o), f"{o} was written"
-        assert sorted(p.name for p in self.root.iterdir()) == ["in", "tmp", "work"]
+        assert sorted(p.name for p in self.root.iterdir() if p.name != "site") == [
+            "in", "tmp", "work"]
 
 
 def in_process(argv: list[str], capsys) -> tuple[int, list[str], str]:
@@ -150,10 +151,46 @@ def assert_component_rejects(box: Sandbox, capsys, text: str, role: str,
     box.assert_clean(out)
 
 
-def start(argv: list[str], box: Sandbox) -> subprocess.Popen:
+# The process signals itself at the n-th tick of its run (its n-th read of the executors'
+# once-a-tick interrupt flag, master.interrupt.PENDING), then again at each later count
+# listed: a signal "in the middle of the run" whatever the machine's load, where a signal
+# sent "0.5 s after the start" found runs that had not taken a step (issue 22).
+_SIGNAL_AT_TICK = """
+import os, signal
+import mavigc.cosim.interrupt as _interrupt
+_plan = [tuple(map(int, p.split(":"))) for p in os.environ["MAV_TEST_SIGNAL_AT_TICK"].split(",")]
+
+
+class _Counting(list):
+    reads = 0
+
+    def __getitem__(self, i):
+        _Counting.reads += 1
+        for n, sig in _plan:
+            if _Counting.reads == n:
+                os.kill(os.getpid(), sig)
+        return list.__getitem__(self, i)
+
+
+_interrupt.PENDING = _Counting(_interrupt.PENDING)
+"""
+
+
+def signal_at_tick_env(box: Sandbox, *plan: tuple[int, int]) -> dict:
+    """The environment of a process that signals itself: plan = (tick, signal), ..."""
+    site = box.root / "site"
+    site.mkdir(exist_ok=True)
+    (site / "sitecustomize.py").write_text(_SIGNAL_AT_TICK)
+    env = box.env()
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), env.get("PYTHONPATH")) if p)
+    env["MAV_TEST_SIGNAL_AT_TICK"] = ",".join(f"{n}:{int(s)}" for n, s in plan)
+    return env
+
+
+def start(argv: list[str], box: Sandbox, env: dict | None = None) -> subprocess.Popen:
     """`python -m mavigc.mission.cli argv` in the background, SIGINT not ignored (a shell's
     background job, `make test &`, would hand it down ignored)."""
-    return subprocess.Popen([*MAV, *map(str, argv)], cwd=box.work, env=box.env(),
+    return subprocess.Popen([*MAV, *map(str, argv)], cwd=box.work, env=env or box.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 

@@ -15,7 +15,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -28,6 +27,7 @@ from badinput import (
     long_scenario_text,
     one_line,
     scenario_text,
+    signal_at_tick_env,
     start,
     subprocess_run,
     wait_for,
@@ -256,8 +256,9 @@ def test_too_long_scenario_name_leaves_no_results_folder(box, capsys):
 
 
 def test_a_write_that_fails_midway_leaves_nothing(box, capsys, monkeypatch):
-    """The disk fills up while the result is written: one line, exit 2, no half-written
-    folder, no temporary sibling, not even the parent folders the write created."""
+    """The disk fills up while the result is written: one line naming the file (exit 1:
+    not bad input, issue 22), no half-written folder, no temporary sibling, not even the
+    parent folders the write created."""
     import mavigc.mission.results
 
     def full(path, result):
@@ -270,9 +271,9 @@ def test_a_write_that_fails_midway_leaves_nothing(box, capsys, monkeypatch):
     out = box.root / "new" / "deeper" / "out"
     code, err, _ = in_process(["run", path, "--direct", "--quiet", "--no-plots", "--out", out],
                               capsys)
-    assert code == 2
-    one_line(err, f"--out {out}: cannot write the result (No space left on device)",
-             "nothing was written")
+    assert code == 1
+    one_line(err, f"mav-igc run: error: {out}/timeseries.csv: cannot write the result (No "
+             f"space left on device); nothing was written to --out {out}", "run it again")
     assert not (box.root / "new").exists()
     box.assert_clean(out)
 
@@ -377,24 +378,26 @@ def compiled_plant():
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_direct_run_interrupted_writes_its_partial_result(sig, box, compiled_plant):
-    """Ctrl-C / SIGTERM in the middle of `mav-igc run --direct`: the run stops at the next
-    step, its rows so far are written with status "interrupted", exit 128 + signal."""
+    """Ctrl-C / SIGTERM in the middle of `mav-igc run --direct` (at its 50th tick: a
+    condition, not "0.5 s after the start", which on a loaded machine came before the
+    first step): the run stops at the next step, its rows so far are written with status
+    "interrupted", exit 128 + signal."""
     path = box.file("long.toml", long_scenario_text())
     box.snapshot()
     out = box.root / "out"
-    proc = start(["run", path, "--direct", "--out", out], box)
-    _wait_started(proc)
-    time.sleep(0.5)
-    proc.send_signal(sig)
-    stdout, rest = proc.communicate(timeout=300)
+    proc = start(["run", path, "--direct", "--out", out], box,
+                 signal_at_tick_env(box, (50, sig)))
+    stdout, rest = proc.communicate(timeout=900)
     assert proc.returncode == 128 + sig, rest
     name = signal.Signals(sig).name
-    line = one_line(rest.strip().splitlines(), f"mav-igc run: interrupted by {name} at t=",
+    lines = rest.strip().splitlines()
+    assert "Traceback" not in rest and len(lines) == 3, rest  # intro, writing, the outcome
+    line = one_line(lines[-1:], f"mav-igc run: interrupted by {name} at t=",
                     f"written to {out}")
     summary = json.loads((out / "summary.json").read_text())
     t = summary["sim_time_s"]
     assert summary["status"] == "interrupted" and f"t={t:g} s" in line
-    assert 0.0 < t < 3600.0 and "INTERRUPTED" in stdout
+    assert 0.9 <= t <= 1.0 and "INTERRUPTED" in stdout  # tick 49 or 50 of 0.02 s
     rows = (out / "timeseries.csv").read_text().splitlines()
     assert len(rows) == 1 + round(t / 0.02) + 1  # header, t = 0 .. t in 0.02 s steps
     assert sorted(box.work.iterdir()) == [] and sorted(box.tmp.iterdir()) == []

@@ -14,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from badinput import MAV, ROOT, long_scenario_text, one_line, scenario_text, wait_for
@@ -110,9 +111,8 @@ def test_a_second_resume_of_one_campaign_is_refused(tmp_path):
     """Two `campaign --resume` on one folder used to both run every missing run (110 lines
     in runs.jsonl, 50 indices twice). Now the second is refused, one line, exit 2, and the
     first completes the campaign with one row per run."""
-    from test_campaign import _GATE, _campaign, _site
-
     from mavigc.mission.outlock import lock_path
+    from test_campaign import _GATE, _campaign, _site
 
     path = _campaign(tmp_path, "", runs=6)
     out = tmp_path / "o"
@@ -251,3 +251,178 @@ def test_stale_helper_folders_of_dead_processes_are_removed(box):
                        env=box.env(), capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     assert sorted(box.tmp.iterdir()) == sorted([alive, other])
+
+
+# ---- a full disk (item 5) -----------------------------------------------------------------
+
+def test_a_full_disk_while_a_campaign_records_names_the_file_and_resume(tmp_path):
+    """runs.jsonl on a full disk (a link to /dev/full, where every write fails with
+    ENOSPC): the campaign said `error: No space left on device`, naming no file, not
+    saying that --resume completes it. Now one line with both, exit 1."""
+    from test_campaign import _campaign
+
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    path = _campaign(tmp_path, "", runs=2)
+    out = tmp_path / "o"
+    p = subprocess.run([*MAV, "campaign", str(path), "--out", str(out), "--runs", "1",
+                        "--no-plots", "--quiet"], capture_output=True, text=True, cwd=ROOT,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr
+    runs = out / "runs.jsonl"
+    runs.unlink()
+    runs.symlink_to("/dev/full")
+    p = subprocess.run([*MAV, "campaign", str(path), "--out", str(out), "--resume",
+                        "--no-plots", "--quiet", "--workers", "1"], capture_output=True,
+                       text=True, cwd=ROOT, timeout=900)
+    assert p.returncode == 1, p.stderr
+    one_line(p.stderr.strip().splitlines(), f"mav-igc campaign: error: {runs}: cannot write "
+             "(No space left on device)", "make room, then --resume completes it")
+
+
+def test_plots_that_do_not_fit_fail_the_run_not_a_summary_that_links_them(box, capsys,
+                                                                          monkeypatch):
+    """The disk fills up while the plots are saved: the run used to exit 0 with a warning
+    and a summary.md linking plots that were not there. Now it is a failed write: one line
+    naming the plot, exit 1, nothing written."""
+    import matplotlib.figure
+
+    from badinput import in_process
+
+    real = matplotlib.figure.Figure.savefig
+
+    def full(self, fname, *a, **k):
+        if str(fname).endswith("states.png"):
+            raise OSError(28, "No space left on device")
+        return real(self, fname, *a, **k)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)
+    path = box.file("s.toml", scenario_text())
+    box.snapshot()
+    out = box.root / "out"
+    code, err, _ = in_process(["run", path, "--direct", "--quiet", "--out", out], capsys)
+    assert code == 1
+    one_line(err, f"mav-igc run: error: {out}/states.png: cannot write the result (No space "
+             "left on device); nothing was written")
+    box.assert_clean(out)
+
+
+# ---- Ctrl-C while writing (item 10) ---------------------------------------------------------
+
+def test_an_interrupted_run_writes_its_data_without_plots_and_says_so(box):
+    """A run with plots, interrupted: the data are written, the plots skipped (they took
+    up to 34 s after a Ctrl-C, in silence), and stderr says so and how to stop at once."""
+    from badinput import signal_at_tick_env, start
+
+    path = box.file("s.toml", scenario_text())
+    out = box.root / "out"
+    proc = start(["run", path, "--direct", "--out", out], box,
+                 signal_at_tick_env(box, (50, signal.SIGINT)))
+    _, err = proc.communicate(timeout=900)
+    assert proc.returncode == 130, err
+    assert (f"straight: interrupted: writing {out}/ without its plots (Ctrl-C again to stop "
+            "now; nothing is then written)") in err.splitlines()
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "summary.md",
+                                                     "timeseries.csv"]
+    assert "## Plots" not in (out / "summary.md").read_text()
+
+
+def test_plots_stopped_half_way_keep_the_data_and_list_only_what_is_there(tmp_path):
+    """stop_plots (a signal while plotting) ends the plots after the current one: the
+    folder is whole, summary.md links the plots written and only those."""
+    from mavigc.mission.results import ResultWriter
+    from mavigc.mission.run import run_direct
+
+    run = run_direct(ROOT / "scenarios" / "straight.toml")
+    w = ResultWriter(tmp_path / "out")
+    made = w.finish(run.result, run.summary, plots=True, stop_plots=lambda: True)
+    assert made == ["xy.png"] and w.plots_stopped
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "(xy.png)" in md and "states.png" not in md
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "summary.json", "summary.md", "timeseries.csv", "xy.png"]
+
+
+# ---- memory: the rows streamed to disk (item 6) ------------------------------------------
+
+def test_a_spooled_run_gives_the_rows_and_summary_of_the_same_run_in_memory(tmp_path,
+                                                                            monkeypatch):
+    """RunOptions.spool: the rows go to a file in blocks (here 997 rows, so a block ends
+    mid-mission); the result read back in blocks is the run in memory, bit for bit, and so
+    are its summary and its timeseries.csv (reference: the in-memory run)."""
+    from dataclasses import replace
+
+    import mavigc.cosim.direct as direct
+    from mavigc.mission.results import summarize, write_csv
+    from mavigc.mission.scenario import build_system, load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "rectangle.toml", check_fmus=False)
+    system, options = build_system(sc, direct=True)
+    mem = direct.run_direct(system, options)
+    monkeypatch.setattr(direct, "CHUNK_ROWS", 997)
+    spooled = direct.run_direct(system, replace(options, spool=str(tmp_path / "rows")))
+    assert type(spooled).__name__ == "SpooledRunResult" and spooled.n_rows == mem.n_rows
+    assert (tmp_path / "rows").stat().st_size == mem.data.nbytes
+    assert np.array_equal(spooled.data, mem.data) and np.array_equal(spooled.time, mem.time)
+    assert np.array_equal(spooled.signal("plant.north"), mem.signal("plant.north"))
+    a, b = (summarize(r, sc.name, sc.waypoints) for r in (mem, spooled))
+    assert {**a, "wall_time_s": 0} == {**b, "wall_time_s": 0}
+    write_csv(tmp_path / "a.csv", mem)
+    write_csv(tmp_path / "b.csv", spooled)
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+@pytest.mark.integration
+def test_the_fmu_engine_spools_the_same_rows(fmus, tmp_path, monkeypatch):
+    """The FMI executor with a spool (blocks of 997 rows): the same rows as in memory."""
+    from dataclasses import replace
+
+    import mavigc.cosim.engine as engine
+    from badinput import with_fmus
+    from mavigc.mission.scenario import build_system, load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(with_fmus(scenario_text(), fmus))
+    sc = load_scenario(path)
+    system, options = build_system(sc)
+    mem = engine.run_system(system, options)
+    monkeypatch.setattr(engine, "CHUNK_ROWS", 997)
+    spooled = engine.run_system(system, replace(options, spool=str(tmp_path / "rows")))
+    assert mem.status == spooled.status == "complete" and spooled.n_rows == mem.n_rows > 997
+    assert np.array_equal(spooled.data, mem.data)
+
+
+_PEAK = ("import resource, subprocess, sys\n"
+         "code = subprocess.run(sys.argv[1:]).returncode\n"
+         "print(code, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+
+
+def _peak_rss_mb(cmd, cwd) -> float:
+    """Peak RSS [MB] of `cmd`, measured by a fresh parent whose one child it is."""
+    p = subprocess.run([sys.executable, "-c", _PEAK, *map(str, cmd)], cwd=cwd,
+                       capture_output=True, text=True, timeout=1800)
+    code, kb = p.stdout.split()[-2:]
+    assert code in ("0", "1"), p.stderr  # 1: the leg is not flown to its end
+    return int(kb) / 1024
+
+
+@pytest.mark.slow  # a 3600 s flight
+def test_peak_memory_does_not_grow_with_the_flight(tmp_path):
+    """Peak RSS of `mav-igc run --direct` with its plots, flying and writing, for 600 s and
+    3600 s of one straight leg: the rows stream to disk, the summary and the CSV read them
+    in blocks and the plots draw at most MAX_ROWS points a line, so the peak is the same
+    within a few MB (measured 151 and 155 MB; main before issue 22: 184 and 355 MB)."""
+    import re
+
+    text = re.sub(r"waypoints = \[.*?\n\]", "waypoints = [[30000.0, 0.0]]",
+                  scenario_text(), flags=re.S)
+    peaks = {}
+    for d in (600, 3600):
+        f = tmp_path / f"far{d}.toml"
+        f.write_text(re.sub(r"^duration = .*$", f"duration = {d}.0", text, count=1,
+                            flags=re.M))
+        peaks[d] = _peak_rss_mb([*MAV, "run", f, "--direct", "--quiet", "--out",
+                                 tmp_path / f"o{d}"], tmp_path)
+    assert (tmp_path / "o3600" / "xy.png").is_file()
+    assert peaks[3600] - peaks[600] < 15.0, peaks
+    assert peaks[3600] < 300.0, peaks

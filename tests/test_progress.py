@@ -154,7 +154,8 @@ def test_run_in_a_log_one_line_on_stderr_the_summary_on_stdout(tmp_path):
     assert "\r" not in p.stderr + p.stdout and "INFO" not in p.stderr + p.stdout
     assert p.stderr.splitlines() == [
         "straight: 3 components in process (plant, controller, supervisor), tick 0.02 s, "
-        "up to 90 s simulated (4500 ticks), gauss-seidel"]
+        "up to 90 s simulated (4500 ticks), gauss-seidel",
+        f"straight: writing {tmp_path / 's'}/ (timeseries.csv, summary)"]
     first = p.stdout.splitlines()[0]
     assert first.startswith("straight: COMPLETE - all waypoints done at t = ")
     assert first.endswith("; 4 of 4 waypoints reached") and "mission_complete" not in first
@@ -162,6 +163,18 @@ def test_run_in_a_log_one_line_on_stderr_the_summary_on_stdout(tmp_path):
     assert "time at a limit: elevator" in p.stdout and "e/r/t" not in p.stdout
     s = json.loads((tmp_path / "s" / "summary.json").read_text())
     assert s["reason"].count("at t=") == 1 and "(supervisor.mission_complete = 1)" in s["reason"]
+
+
+def test_run_in_a_log_says_it_is_writing_plots(tmp_path):
+    """The plots took most of a run's time in silence (issue 22): a log says the data and
+    the plots are being written, how to stop them, and when they are done."""
+    p = _run(["run", "scenarios/straight.toml", "--direct", "--out", str(tmp_path / "s")])
+    assert p.returncode == 0, p.stderr
+    lines = p.stderr.splitlines()
+    assert lines[1] == (f"straight: writing {tmp_path / 's'}/ (timeseries.csv, summary, then "
+                        "the plots; Ctrl-C stops them, the data kept)")
+    assert lines[2] == "plots (5 plots)..." and lines[3].startswith("plots: done in ")
+    assert len(lines) == 4
 
 
 def test_run_quiet_prints_nothing_when_it_flies(tmp_path):

@@ -35,7 +35,15 @@ import numpy as np
 
 from mavigc.cosim.errors import SystemError_
 from mavigc.cosim.interrupt import PENDING, signal_name
-from mavigc.cosim.result import RunOptions, RunResult, StopChecker, nonfinite_reason
+from mavigc.cosim.result import (
+    CHUNK_ROWS,
+    RowSpool,
+    RunOptions,
+    RunResult,
+    SpooledRunResult,
+    StopChecker,
+    nonfinite_reason,
+)
 from mavigc.cosim.system import NS_PER_S, System, init_passes, resolve
 from mavigc.fmi.component import check_finite_inputs
 from mavigc.fmi.errors import InputError
@@ -124,8 +132,8 @@ def run_direct(system: System, options: RunOptions, profile: dict | None = None)
         passed = {r: parts[r].inputs(flat) for r in system.order}
         for p in parts.values():  # initialised again with the inputs received
             p.start(0.0, passed[p.role], flat)
-    rows = np.full((n_ticks + 1 if options.record else 1, len(flat)), np.nan)
-    rows[0] = flat
+    rows = _Rows(n_ticks, len(flat), len(columns), options)
+    rows.buf[0] = flat
     t0 = _time.perf_counter()
     signum = 0
     try:
@@ -133,8 +141,11 @@ def run_direct(system: System, options: RunOptions, profile: dict | None = None)
                                                      options, n_ticks, profile)
     except KeyboardInterrupt as exc:  # not deferred, or a second signal
         signum = getattr(exc, "signum", 2)
-        last = _last_row(rows, options.record)
+        last = rows.last_written()
         status, signal, failed = "interrupted", None, None
+    except BaseException:  # not a result (a full disk under the spool, a bug): no file kept
+        rows.discard()
+        raise
     if status == "interrupted":
         signum = signum or PENDING[0]
         t = last * system.tick_ns / NS_PER_S
@@ -144,22 +155,62 @@ def run_direct(system: System, options: RunOptions, profile: dict | None = None)
     if profile is not None:
         profile["loop"] = profile.get("loop", 0.0) + wall - sum(
             profile.get(r, 0.0) for r in parts)
+    if rows.spool is not None:
+        try:
+            rows.spool.write(rows.buf[:last + 1 - rows.base, :len(columns)])
+            rows.spool.close()
+        except BaseException:
+            rows.discard()
+            raise
+        return SpooledRunResult(rows.spool.path, last + 1, system.tick_ns, status=status,
+                                reason=reason, stop_signal=signal, columns=columns,
+                                units=units, wall_time_s=wall, failed_role=failed,
+                                interrupt_signal=signum)
     n = last + 1 if options.record else 1
     time = (np.arange(n, dtype=np.int64) * system.tick_ns / NS_PER_S if options.record
             else np.array([last * system.tick_ns / NS_PER_S]))
     return RunResult(status=status, reason=reason, stop_signal=signal, time=time,
-                     columns=columns, units=units, data=rows[:n, :len(columns)].copy(),
+                     columns=columns, units=units, data=rows.buf[:n, :len(columns)].copy(),
                      wall_time_s=wall,
                      failed_role=failed, interrupt_signal=signum)
 
 
-def _last_row(rows: np.ndarray, record: bool) -> int:
-    """The last tick written (a KeyboardInterrupt left the loop without saying): rows not
-    reached are still NaN in every column."""
-    if not record:
-        return 0
-    done = ~np.isnan(rows).all(axis=1)
-    return int(np.flatnonzero(done)[-1]) if done.any() else 0
+class _Rows:
+    """The recorded rows: every tick in memory, the last one only (record=False), or with
+    a spool (`RunOptions.spool`) a buffer of `CHUNK_ROWS` appended to the file when full
+    (row k at k - base), so memory does not grow with the duration."""
+
+    def __init__(self, n_ticks: int, width: int, n_out: int, options: RunOptions):
+        self.spool = (RowSpool(options.spool, n_out) if options.record and options.spool
+                      else None)
+        n = ((min(CHUNK_ROWS, n_ticks + 1) if self.spool is not None else n_ticks + 1)
+             if options.record else 1)
+        self.record = options.record
+        self.n_out = n_out
+        self.buf = np.full((n, width), np.nan)
+        self.cap = n if self.spool is not None else n + 1  # in memory: never full
+        self.base = 0
+
+    def spill(self) -> int:
+        """Append the full buffer to the spool, mark it unwritten; the new base."""
+        self.spool.write(self.buf[:, :self.n_out])
+        self.buf.fill(np.nan)
+        self.base += self.cap
+        return self.base
+
+    def last_written(self) -> int:
+        """The last tick written (a KeyboardInterrupt left the loop without saying): rows
+        not reached are still NaN in every column."""
+        if not self.record:
+            return 0
+        done = ~np.isnan(self.buf).all(axis=1)
+        if done.any():
+            return self.base + int(np.flatnonzero(done)[-1])
+        return max(self.base - 1, 0)  # the buffer spilled just before
+
+    def discard(self) -> None:
+        if self.spool is not None:
+            self.spool.discard()
 
 
 def _loop(system, parts, flat, rows, columns, options, n_ticks, profile):
@@ -167,6 +218,7 @@ def _loop(system, parts, flat, rows, columns, options, n_ticks, profile):
     stops = StopChecker(options.stop, lambda s: (flat, columns.index(s)) if s in columns
                         else None, system.tick_ns)
     finite, record = options.check_finite, options.record
+    buf, base, cap = rows.buf, rows.base, rows.cap
     ordered = [parts[r] for r in system.order]
     hyper = 1
     for p in ordered:
@@ -211,7 +263,10 @@ def _loop(system, parts, flat, rows, columns, options, n_ticks, profile):
             if timing:
                 profile[p.role] = profile.get(p.role, 0.0) + perf() - t_start
         k += 1
-        rows[k if record else 0] = flat
+        j = k - base if record else 0
+        if j == cap:  # a spooled run: the buffer full, appended to the file
+            base, j = rows.spill(), 0
+        buf[j] = flat
         hit = check()
         if hit is not None or (finite and not math.isfinite(sum(flat[:n_out]))):
             end = verdict(k) if hit is None else stops.reason(hit, k * tick_ns / NS_PER_S)

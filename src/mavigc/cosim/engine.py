@@ -42,7 +42,16 @@ import numpy as np
 
 from mavigc.cosim.errors import SystemError_
 from mavigc.cosim.interrupt import PENDING, shielded, signal_name
-from mavigc.cosim.result import FmuMessage, RunOptions, RunResult, StopChecker, nonfinite_reason
+from mavigc.cosim.result import (
+    CHUNK_ROWS,
+    FmuMessage,
+    RowSpool,
+    RunOptions,
+    RunResult,
+    SpooledRunResult,
+    StopChecker,
+    nonfinite_reason,
+)
 from mavigc.cosim.system import NS_PER_S, Interface, System, init_passes, resolve
 
 __all__ = ["run_system", "fmu_cache"]
@@ -133,32 +142,62 @@ class _Layout:
 
 
 class _Recorder:
-    """Preallocated rows (every tick, or only the latest when not recording)."""
+    """Preallocated rows (every tick, or only the latest when not recording). With a spool
+    (`RunOptions.spool`) the rows are a buffer of `CHUNK_ROWS`: row k sits at k - base,
+    and a full buffer is appended to the file (`spill`), so memory does not grow with the
+    duration."""
 
-    def __init__(self, layout: _Layout, n_ticks: int, tick_ns: int, record: bool):
-        n = n_ticks + 1 if record else 1
+    def __init__(self, layout: _Layout, n_ticks: int, tick_ns: int, record: bool,
+                 spool: str | None = None):
+        self.spool = RowSpool(spool, len(layout.columns)) if record and spool else None
+        n = (min(CHUNK_ROWS, n_ticks + 1) if self.spool is not None else n_ticks + 1) \
+            if record else 1
         self.layout = layout
         self.record = record
+        self.cap = n if self.spool is not None else n + 1  # a spill never happens in memory
+        self.base = 0  # the tick of buffer row 0
         self.rows_r = np.full((n, len(layout.rbuf)), np.nan)
         self.rows_i = np.zeros((n, len(layout.ibuf)), dtype=np.int32)
         self.tick_ns = tick_ns
         self.last = 0  # last tick recorded
 
     def take(self, k: int) -> None:
-        j = k if self.record else 0
+        j = k - self.base if self.record else 0
+        if j == self.cap:
+            self.spill()
+            j = 0
         self.rows_r[j] = self.layout.rbuf
         self.rows_i[j] = self.layout.ibuf
         self.last = k
+
+    def _block(self, n: int) -> np.ndarray:
+        """The first n buffer rows as result columns."""
+        lay = self.layout
+        data = np.empty((n, len(lay.columns)))
+        for j, (kind, i) in enumerate(lay.col_of):
+            data[:, j] = self.rows_r[:n, i] if kind == "r" else self.rows_i[:n, i]
+        return data
+
+    def spill(self) -> int:
+        """Append the full buffer to the spool; the new base (the tick of row 0)."""
+        self.spool.write(self._block(self.cap))
+        self.base += self.cap
+        return self.base
 
     def time(self, k: int) -> float:
         return k * self.tick_ns / NS_PER_S
 
     def result(self, status, reason, stop_signal, wall, messages, failed_role) -> RunResult:
         lay = self.layout
+        if self.spool is not None:
+            self.spool.write(self._block(self.last + 1 - self.base))
+            self.spool.close()
+            return SpooledRunResult(self.spool.path, self.last + 1, self.tick_ns,
+                                    status=status, reason=reason, stop_signal=stop_signal,
+                                    columns=lay.columns, units=lay.units, wall_time_s=wall,
+                                    messages=messages, failed_role=failed_role)
         n = self.last + 1 if self.record else 1
-        data = np.empty((n, len(lay.columns)))
-        for j, (kind, i) in enumerate(lay.col_of):
-            data[:, j] = self.rows_r[:n, i] if kind == "r" else self.rows_i[:n, i]
+        data = self._block(n)
         time = (np.arange(n, dtype=np.int64) * self.tick_ns / NS_PER_S if self.record
                 else np.array([self.time(self.last)]))
         return RunResult(status=status, reason=reason, stop_signal=stop_signal, time=time,
@@ -179,7 +218,7 @@ def run_system(system: System, options: RunOptions) -> RunResult:
         raise SystemError_(f"system: component(s) {missing} have no FMU to run through FMI")
     n_ticks = system.n_ticks(options.duration)
     layout = _Layout(system)
-    rec = _Recorder(layout, n_ticks, system.tick_ns, options.record)
+    rec = _Recorder(layout, n_ticks, system.tick_ns, options.record, options.spool)
     instances = {c.role: _Instance(c.role, c.interface, c.step_ns,
                                    c.step_ns // system.tick_ns) for c in system.components}
     sink: list[FmuMessage] = []
@@ -206,6 +245,10 @@ def run_system(system: System, options: RunOptions) -> RunResult:
             signum = PENDING[0]  # a second signal raised inside the FMU's Python: Fatal
     except KeyboardInterrupt as exc:  # not deferred, or a second signal in our code
         signum = getattr(exc, "signum", 2)
+    except BaseException:  # not a result (a full disk under the spool, a bug): no file kept
+        if rec.spool is not None:
+            rec.spool.discard()
+        raise
     finally:
         with shielded():  # a second Ctrl-C waits until the FMUs are freed and removed
             _cleanup(instances.values())
@@ -359,7 +402,7 @@ def _pyloop(system: System, instances, layout: _Layout, rec: _Recorder, options:
     tick_ns = system.tick_ns
     check = stops.check if stops else None
     rows_r, rows_i, ibuf = rec.rows_r, rec.rows_i, layout.ibuf
-    record = rec.record
+    record, base, cap = rec.record, rec.base, rec.cap
     pending = PENDING  # a deferred SIGINT / SIGTERM (cosim.interrupt): one check per tick
     k = 0
     try:
@@ -403,7 +446,9 @@ def _pyloop(system: System, instances, layout: _Layout, rec: _Recorder, options:
                         if st:
                             _status_fail(inst, st, "get outputs", t, warn_stops)
             k += 1
-            j = k if record else 0
+            j = k - base if record else 0
+            if j == cap:  # a spooled run: the buffer full, appended to the file
+                base, j = rec.spill(), 0
             rows_r[j] = rbuf
             rows_i[j] = ibuf
             rec.last = k

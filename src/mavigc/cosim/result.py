@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import math
 import operator
+import os
 import re
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,7 +21,12 @@ import numpy as np
 from mavigc.cosim.errors import ConnectionCheckError, SystemError_
 from mavigc.cosim.system import MAX_SECONDS, NS_PER_S
 
-__all__ = ["Threshold", "RunOptions", "RunResult", "FmuMessage", "StopChecker", "short_reason"]
+__all__ = ["Threshold", "RunOptions", "RunResult", "SpooledRunResult", "RowSpool", "FmuMessage",
+           "StopChecker", "short_reason", "CHUNK_ROWS"]
+
+#: rows per block of a spooled recording (`RunOptions.spool`) and of every streaming pass
+#: over a result (`RunResult.chunks`): 16384 rows of 41 outputs are 5.4 MB
+CHUNK_ROWS = 16384
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,9 @@ class RunOptions:
     progress: show a tqdm bar (the caller decides TTY / --quiet).
     fmi_call_logger: optional callable(str) getting one line per FMI call (slow).
     record: keep every row (else only the last one: the cheapest Monte Carlo setting).
+    spool: with record, a file path: the rows go there in blocks of `CHUNK_ROWS` as the
+        run goes, so its memory does not grow with the duration; the result is then a
+        `SpooledRunResult` reading that file (the caller removes it).
     """
 
     duration: float
@@ -74,6 +84,7 @@ class RunOptions:
     progress: bool = False
     fmi_call_logger: Any = None
     record: bool = True
+    spool: str | None = None
 
 
 @dataclass
@@ -123,6 +134,125 @@ class RunResult:
             return self.data[:, self.columns.index(name)]
         except ValueError:
             raise KeyError(name) from None
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.time)
+
+    def _index(self, names: Sequence[str] | None) -> list[int] | None:
+        if names is None:
+            return None
+        try:
+            return [self.columns.index(n) for n in names]
+        except ValueError as exc:
+            raise KeyError(str(exc)) from None
+
+    def chunks(self, names: Sequence[str] | None = None,
+               size: int = CHUNK_ROWS) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+        """(first row, time [s], data) blocks of at most `size` rows, in order; data holds
+        the columns `names` (None: every column). A streaming pass over any result."""
+        idx = self._index(names)
+        for a in range(0, self.n_rows, size):
+            block = self.data[a:a + size]
+            yield a, self.time[a:a + size], block if idx is None else block[:, idx]
+
+
+class SpooledRunResult(RunResult):
+    """A `RunResult` whose rows are in a file (`RunOptions.spool`: float64, row-major, one
+    value per column), read in blocks: `chunks` and `signal` hold one block (or one
+    column) at a time; `time` and `data` load everything, for code that needs it whole."""
+
+    def __init__(self, path: str, n_rows: int, tick_ns: int, *, status, reason, stop_signal,
+                 columns, units, wall_time_s, messages=None, failed_role=None,
+                 interrupt_signal=0):
+        self.path = str(path)
+        self._n = int(n_rows)
+        self.tick_ns = int(tick_ns)
+        self.status, self.reason, self.stop_signal = status, reason, stop_signal
+        self.columns, self.units = list(columns), list(units)
+        self.wall_time_s = wall_time_s
+        self.messages = list(messages or [])
+        self.failed_role = failed_role
+        self.interrupt_signal = interrupt_signal
+
+    @property
+    def n_rows(self) -> int:
+        return self._n
+
+    @property
+    def sim_time_s(self) -> float:
+        return (self._n - 1) * self.tick_ns / NS_PER_S if self._n else 0.0
+
+    @property
+    def time(self) -> np.ndarray:
+        return np.arange(self._n, dtype=np.int64) * self.tick_ns / NS_PER_S
+
+    @property
+    def data(self) -> np.ndarray:
+        return np.fromfile(self.path, dtype=np.float64,
+                           count=self._n * len(self.columns)).reshape(self._n, len(self.columns))
+
+    def chunks(self, names: Sequence[str] | None = None,
+               size: int = CHUNK_ROWS) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+        idx = self._index(names)
+        width = len(self.columns)
+        with open(self.path, "rb") as f:
+            for a in range(0, self._n, size):
+                rows = min(size, self._n - a)
+                block = np.fromfile(f, dtype=np.float64, count=rows * width)
+                if block.size != rows * width:
+                    raise OSError(f"{self.path}: the recording is cut short at row "
+                                  f"{a + block.size // max(width, 1)} of {self._n}")
+                block = block.reshape(rows, width)
+                t = np.arange(a, a + rows, dtype=np.int64) * self.tick_ns / NS_PER_S
+                yield a, t, block if idx is None else block[:, idx]
+
+    def signal(self, name: str) -> np.ndarray:
+        out = np.empty(self._n)
+        for a, _t, block in self.chunks([name]):
+            out[a:a + len(block)] = block[:, 0]
+        return out
+
+
+class RowSpool:
+    """The writing side of a spool: blocks of rows appended to `path` (module doc of
+    `RunOptions.spool`); an OSError (a full disk) names the file."""
+
+    def __init__(self, path: str, n_cols: int):
+        self.path = str(path)
+        self.n_cols = int(n_cols)
+        self.rows = 0
+        try:
+            self._f = open(self.path, "wb")
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, self.path) from None
+
+    def write(self, block: np.ndarray) -> None:
+        block = np.ascontiguousarray(block, dtype=np.float64)
+        try:
+            self._f.write(block.data)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, self.path) from None
+        self.rows += len(block)
+
+    def close(self) -> None:
+        if self._f is not None:
+            f, self._f = self._f, None
+            try:
+                f.close()
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, self.path) from None
+
+    def discard(self) -> None:
+        """Close and remove the file (a run that failed to record)."""
+        try:
+            self.close()
+        except OSError:
+            pass
+        try:
+            os.unlink(self.path)
+        except OSError:
+            pass
 
 
 _OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,

@@ -32,7 +32,7 @@ from mavigc.fmi.errors import InputError, OutputPathError
 from mavigc.mission.errors import ParameterRejectedError, ScenarioError
 from mavigc.mission.outlock import hold
 from mavigc.mission.plots import PlotContext
-from mavigc.mission.results import check_out_dir, summarize, write_results
+from mavigc.mission.results import ResultWriter, check_out_dir, summarize
 from mavigc.mission.scenario import Scenario, build_system, load_scenario, supervisor_r_t
 
 __all__ = ["MissionRun", "DirectRun", "TRIM_HOLD", "run_scenario", "run_direct",
@@ -143,7 +143,6 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
          console) -> MissionRun:
     if progress is None:
         progress = sys.stderr.isatty()
-    options = replace(options, progress=progress)
     intro = (f"{scenario.name}: {len(system.components)} "
              + ("components in process" if direct else "FMUs")
              + f" ({', '.join(c.role for c in system.components)}), tick {system.tick:g} s, "
@@ -152,6 +151,40 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
     log.debug("%s", intro)
     if console is not None:
         console.say(intro)
+    try:  # the folder's temporary sibling, now: the run streams its rows into it
+        writer = ResultWriter(out_dir)
+    except OSError as exc:
+        raise _cannot_write(exc, scenario, out_dir) from None
+    try:
+        return _fly_and_write(path, scenario, system,
+                              replace(options, progress=progress, spool=writer.spool),
+                              writer, plots, direct, console)
+    except OSError as exc:  # the disk filled up, the folder went away: nothing written
+        writer.abort()
+        raise _cannot_write(exc, scenario, out_dir) from None
+    except BaseException:
+        writer.abort()
+        raise
+
+
+def _cannot_write(exc: OSError, scenario: Scenario, out_dir: Path) -> Exception:
+    """One line for a result that could not be written: the file and why; a name too
+    long names the scenario (its name makes the default folder) and is bad input."""
+    if exc.errno == errno.ENAMETOOLONG:
+        return OutputPathError(f"--out {out_dir}: the name is too long for the file system "
+                               f"(scenario {scenario.name!r}, {scenario.path}); choose a "
+                               "shorter --out")
+    where = exc.filename if exc.filename and not str(exc.filename).endswith(".f64") else (
+        f"{out_dir}/ (the run's rows)")
+    return OSError(exc.errno, f"cannot write the result ({exc.strerror or exc}); nothing was "
+                   f"written to --out {out_dir}: make room and run it again", str(where))
+
+
+def _fly_and_write(path, scenario, system, options, writer, plots, direct,
+                   console) -> MissionRun:
+    from mavigc.cosim.interrupt import PENDING
+
+    out_dir = writer.out_dir
     with deferred() as interrupt:  # SIGINT / SIGTERM: stop between two steps, keep the rows
         if direct:
             result = _direct(path, system, options)
@@ -168,16 +201,22 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
                 raise rejected  # bad input: one line, exit 2; the FMU's log text is in it
         summary = summarize(result, scenario.name, scenario.waypoints)
         with_plots = scenario.output.plots if plots is None else plots
-        try:
-            with _status(console, f"writing {out_dir}/"
-                         + (" and its plots" if with_plots else "")):
-                write_results(out_dir, result, summary, plots=with_plots,
-                              context=plot_context(scenario, system))
-        except OSError as exc:  # the disk filled up, the folder went away: nothing written
-            why = ("the name is too long for the file system"
-                   if exc.errno == errno.ENAMETOOLONG else exc.strerror or str(exc))
-            raise OutputPathError(f"--out {out_dir}: cannot write the result ({why}); "
-                                  "nothing was written") from None
+        stopped = bool(result.interrupt_signal or PENDING[0])
+        if with_plots and stopped:  # the data first; a person who pressed Ctrl-C waits
+            with_plots = False
+            if console is not None:
+                console.warn(f"{scenario.name}: interrupted: writing {out_dir}/ without its "
+                             "plots (Ctrl-C again to stop now; nothing is then written)")
+        elif console is not None:
+            console.say(f"{scenario.name}: writing {out_dir}/ (timeseries.csv, summary"
+                        + (", then the plots; Ctrl-C stops them, the data kept)"
+                           if with_plots else ")"))
+        made = writer.finish(result, summary, plots=with_plots,
+                             context=plot_context(scenario, system) if with_plots else None,
+                             console=console, stop_plots=lambda: bool(PENDING[0]))
+        if writer.plots_stopped and console is not None:
+            console.warn(f"{scenario.name}: interrupted while plotting: {len(made)} plot(s) "
+                         f"written, the others skipped; the data whole in {out_dir}/")
     return MissionRun(scenario, result, summary, out_dir,
                       result.interrupt_signal or interrupt.signum)
 
@@ -207,7 +246,43 @@ def plot_context(scenario: Scenario, system) -> PlotContext:
     return PlotContext(waypoints=scenario.waypoints, r_t=supervisor_r_t(system), limits=limits,
                        stall_speed=scenario.stop.stall_speed,
                        rho_switch=None if rho is None else float(rho), h_ref=scenario.h_ref,
-                       min_altitude=scenario.stop.min_altitude)
+                       min_altitude=scenario.stop.min_altitude, wind=_steady_wind(system),
+                       trim=_trim(system))
+
+
+def _start(component, name: str):
+    """A component's parameter or input as the scenario sets it, else its start value."""
+    if name in component.parameters:
+        return component.parameters[name]
+    var = component.interface.variables.get(name)
+    return None if var is None else var.start
+
+
+def _steady_wind(system) -> tuple[float, float] | None:
+    """(north, east) [m/s] of the steady wind the mission flies in: the environment's mean
+    wind when there is one (turbulence and shear come on top), else the plant's wind
+    inputs as set; None when there is no such variable."""
+    roles = {c.role for c in system.components}
+    comp = system.component("environment") if "environment" in roles else system.component(
+        "plant")
+    prefix = "mean_wind_" if comp.role == "environment" else "wind_"
+    try:
+        north, east = (float(_start(comp, prefix + a)) for a in ("north", "east"))
+    except (TypeError, ValueError):
+        return None
+    return (north, east)
+
+
+def _trim(system) -> dict | None:
+    """The controller's trim commands (its gain file), for the inputs plot."""
+    from mavigc.mission.campaign.plantscale import controller_trim
+
+    ctrl = system.component("controller")
+    try:
+        e, r, th = controller_trim(str(ctrl.parameters.get("gain_file") or ""))
+    except (InputError, ValueError):
+        return None
+    return {"elevator": e, "rudder": r, "thrust": th}
 
 
 def _direct(path, system, options, profile=None) -> RunResult:
