@@ -137,17 +137,29 @@ def one_line(err: list[str], *fragments: str) -> str:
     return line
 
 
-def assert_component_rejects(box: Sandbox, capsys, text: str, role: str,
-                             *fragments: str) -> None:
-    """`mav-igc run` (in process, through the FMUs) of scenario `text`: exit 2, one stderr
-    line "<scenario>: component '<role>' rejected its parameters" with `fragments`, and
-    nothing left on disk."""
+def assert_component_rejects(box: Sandbox, capsys, text: str, role: str, key: str,
+                             *fragments: str, monkeypatch=None) -> None:
+    """`mav-igc run` (in process, through the FMUs, not quiet) of scenario `text`: exit 2,
+    one stderr line "<scenario>: key '<key>': ..." with `fragments` (the component's own
+    check, run before anything starts: `mission.precheck`), nothing left on disk. With
+    `monkeypatch`, also with that check off: the FMU refuses it at initialisation, and the
+    line still names the key (and the component), not the exception class."""
     path = box.file("s.toml", text)
     box.snapshot()
     out = box.root / "out"
+    code, err, _ = in_process(["run", path, "--out", out], capsys)
+    assert code == 2
+    line = one_line(err, f"{path}: key '{key}': ", *fragments)
+    assert "Error:" not in line.split(": key ", 1)[1], line
+    box.assert_clean(out)
+    if monkeypatch is None:
+        return
+    import mavigc.mission.precheck
+
+    monkeypatch.setattr(mavigc.mission.precheck, "check_parameters", lambda *a: None)
     code, err, _ = in_process(["run", path, "--quiet", "--out", out], capsys)
     assert code == 2
-    one_line(err, f"{path}: component '{role}' rejected its parameters", *fragments)
+    one_line(err, f"{path}: key '{key}': component '{role}' refused it: ", *fragments)
     box.assert_clean(out)
 
 

@@ -122,15 +122,16 @@ def test_missing_slave_module_is_one_line_not_a_segfault(fmus, box):
     box.assert_clean(out)
 
 
-def test_bad_data_file_read_inside_the_fmu(fmus, box, capsys):
+def test_bad_data_file_read_inside_the_fmu(fmus, box, capsys, monkeypatch):
     """The plant FMU reads the data file the scenario names: its refusal is one line
     naming the component, the file and what is wrong (fmi2Error with the text in the
     FMU's log), exit 2, no result folder."""
     data = box.file("p.toml", b"[aero]\nCL0 = { value = 0.1, unit = \"1\", source = \"\xff\" }\n")
     text = with_fmus(scenario_text(), fmus).replace(
         "[plant.parameters]\n", f"[plant.parameters]\nparam_file = '{data}'\n", 1)
-    assert_component_rejects(box, capsys, text, "plant",
-                             f"{data}: plant data file is not UTF-8 text (byte 0xff")
+    assert_component_rejects(box, capsys, text, "plant", "plant.parameters.param_file",
+                             f"{data}: plant data file is not UTF-8 text (byte 0xff",
+                             monkeypatch=monkeypatch)
 
 
 # ---- signals through the FMU master --------------------------------------------------------

@@ -107,10 +107,10 @@ def test_design_seed_scipy_cannot_take_is_refused_at_once(argv, fragments, box, 
 
 
 @pytest.mark.integration
-def test_bad_gain_file_read_inside_the_fmu(fmus, box, capsys):
+def test_bad_gain_file_read_inside_the_fmu(fmus, box, capsys, monkeypatch):
     """The controller FMU reads the gain file the scenario names: one line naming the
     component and the file (fmi2Error with the text in the FMU log), exit 2."""
     gain = box.file("g.json", b'{"format": "mav-igc-gain/1", "note": "\xff"}')
     text = with_fmus(scenario_text(), fmus).replace('# gain_file = ""', f"gain_file = '{gain}'")
-    assert_component_rejects(box, capsys, text, "controller",
-                             f"{gain}: gain file is not UTF-8 text")
+    assert_component_rejects(box, capsys, text, "controller", "controller.gain_file",
+                             f"{gain}: gain file is not UTF-8 text", monkeypatch=monkeypatch)

@@ -426,3 +426,80 @@ def test_peak_memory_does_not_grow_with_the_flight(tmp_path):
     assert (tmp_path / "o3600" / "xy.png").is_file()
     assert peaks[3600] - peaks[600] < 15.0, peaks
     assert peaks[3600] < 300.0, peaks
+
+
+# ---- bad parameters caught before anything starts (item 7) -------------------------------
+
+_BAD_PARAMETERS = {
+    # case: (section, line, key, fragment)
+    "gps_off_the_grid": ("plant", "gps_period = 0.05", "plant.parameters.gps_period",
+                         "is not a whole number of the plant's 0.02 s communication steps"),
+    "gps_negative": ("plant", "gps_period = -1.0", "plant.parameters.gps_period",
+                     "below its least value 0.0"),
+    "substep_zero": ("plant", "substep = 0.0", "plant.parameters.substep",
+                     "parameter 'substep' must be a positive number of s, got 0.0"),
+    "reach_check": ("supervisor", None, "supervisor.parameters.reach_check",
+                    "must be one of ('igc', 'any'), got 'bogus'"),
+}
+
+
+def _bad_parameter_text(case: str, fmus: dict | None = None) -> str:
+    from badinput import with_fmus
+
+    section, line, _key, _f = _BAD_PARAMETERS[case]
+    text = scenario_text()
+    if line is None:
+        text = text.replace('reach_check = "any"', 'reach_check = "bogus"')
+    else:
+        text = text.replace(f"\n[{section}.parameters]\n", f"\n[{section}.parameters]\n{line}\n",
+                            1)
+    return with_fmus(text, fmus or {})
+
+
+@pytest.mark.parametrize("case", sorted(_BAD_PARAMETERS))
+def test_a_parameter_the_component_refuses_is_one_line_before_anything_starts(case, box,
+                                                                              capsys):
+    """In process (--direct), not quiet: one stderr line naming the scenario key (no run
+    banner before it, no exception class in it), exit 2, no --out folder."""
+    from badinput import in_process
+
+    path = box.file("s.toml", _bad_parameter_text(case))
+    box.snapshot()
+    out = box.root / "new" / "out"
+    code, err, _ = in_process(["run", path, "--direct", "--out", out], capsys)
+    assert code == 2
+    _s, _l, key, fragment = _BAD_PARAMETERS[case]
+    line = one_line(err, f"mav-igc run: error: {path}: key '{key}': ", fragment)
+    assert "Error:" not in line
+    box.assert_clean(out)
+    assert not (box.root / "new").exists()
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("case", sorted(_BAD_PARAMETERS))
+def test_the_same_through_the_fmus_before_any_fmu_is_extracted(case, fmus, box, capsys):
+    """Through the FMUs these were caught by the FMU at initialisation, after the banner,
+    as "component 'plant' rejected its parameters: ParameterError: ..."; gps_period off
+    the grid was flown. Now the same one line as in process, nothing extracted."""
+    from badinput import in_process
+
+    path = box.file("s.toml", _bad_parameter_text(case, fmus))
+    box.snapshot()
+    out = box.root / "out"
+    code, err, _ = in_process(["run", path, "--out", out], capsys)
+    assert code == 2
+    _s, _l, key, fragment = _BAD_PARAMETERS[case]
+    one_line(err, f"mav-igc run: error: {path}: key '{key}': ", fragment)
+    box.assert_clean(out)
+
+
+def test_a_default_out_name_too_long_names_the_scenario(box, capsys):
+    from badinput import in_process
+
+    path = box.file("s.toml", scenario_text(name=f'"{"x" * 250}"'))
+    box.snapshot()
+    code, err, _ = in_process(["run", path, "--direct", "--quiet"], capsys)
+    assert code == 2
+    one_line(err, "too long for the file system", f"the folder of scenario 'xxx", f"({path}, "
+             "key 'name'); give --out or [output] dir")
+    box.assert_clean()

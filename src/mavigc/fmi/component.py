@@ -71,6 +71,9 @@ class Var:
         says "> 0"; the component still refuses the bound itself.
     nominal: the magnitude of a Real (> 0), for a solver's scaling or a plot's axes.
     display_unit: a non-SI unit for display ("deg"), written to the modelDescription.
+    step_multiple: a period [s] the component samples on its communication steps (the
+        plant's GPS): a host must give a whole number of steps (`mission.precheck` refuses
+        another before anything starts; the component itself would sample off the grid).
     """
 
     name: str
@@ -84,6 +87,7 @@ class Var:
     max: float | None = None
     display_unit: str | None = None
     nominal: float | None = None
+    step_multiple: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):

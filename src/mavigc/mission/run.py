@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import errno
 import logging
+import re
 import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -97,9 +98,11 @@ class _held_logs:  # noqa: N801 - used as a context manager
         return False
 
 
-def _rejection(path, result: RunResult) -> ParameterRejectedError | None:
+def _rejection(path, result: RunResult, scenario=None) -> ParameterRejectedError | None:
     """A component that fails its initialization rejected a parameter the scenario set:
-    that is bad input (exit 2, no result folder), not a failed mission."""
+    that is bad input (exit 2, no result folder), not a failed mission. The line names
+    the scenario key of the parameter the FMU's message names (`precheck` catches our
+    components' refusals before this; an FMU that is not ours lands here)."""
     if result.status != "failed" or result.failed_role is None or len(result.time) > 1:
         return None
     if "Initialization" not in (result.reason or "") and "instantiate" not in (
@@ -109,6 +112,14 @@ def _rejection(path, result: RunResult) -> ParameterRejectedError | None:
                 if m.role == result.failed_role and m.status >= 3 and m.message
                 and "failed:" in m.message), result.reason.splitlines()[0])
     why = why.split("failed: ", 1)[-1]
+    why = re.sub(r"^[A-Z]\w*(Error|Exception): ", "", why)  # the text, not the class name
+    if scenario is not None:
+        from mavigc.mission.precheck import key_of_message
+
+        key = key_of_message(scenario.component(result.failed_role), why)
+        if key:
+            return ParameterRejectedError(f"{path}: key '{key}': component "
+                                          f"'{result.failed_role}' refused it: {why}")
     return ParameterRejectedError(
         f"{path}: component '{result.failed_role}' rejected its parameters: {why}")
 
@@ -133,7 +144,10 @@ def run_scenario(path: Path | str, out: Path | str | None = None,
         scenario = replace(scenario, scheme=scheme)
     system, options = build_system(scenario, direct=direct)
     out_dir = Path(out) if out is not None else default_out_dir(scenario)
-    check_out_dir(out_dir)  # before the run: a bad --out must not cost a mission
+    try:
+        check_out_dir(out_dir)  # before the run: a bad --out must not cost a mission
+    except OutputPathError as exc:
+        raise OutputPathError(f"{exc}; {_whose(scenario, out)}") from None
     with hold(out_dir):  # one writer per folder: a second run --out here is refused
         return _run(path, scenario, system, options, out_dir, progress, plots, direct,
                     console)
@@ -167,13 +181,21 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
         raise
 
 
+def _whose(scenario: Scenario, out) -> str:
+    """Which scenario an output folder is for (its name makes the default folder)."""
+    name = scenario.name if len(scenario.name) <= 40 else scenario.name[:37] + "..."
+    if out is None and scenario.output.dir is None:
+        return (f"the folder of scenario {name!r} ({scenario.path}, key 'name'); give --out "
+                "or [output] dir")
+    return f"the result of scenario {name!r} ({scenario.path})"
+
+
 def _cannot_write(exc: OSError, scenario: Scenario, out_dir: Path) -> Exception:
     """One line for a result that could not be written: the file and why; a name too
     long names the scenario (its name makes the default folder) and is bad input."""
     if exc.errno == errno.ENAMETOOLONG:
-        return OutputPathError(f"--out {out_dir}: the name is too long for the file system "
-                               f"(scenario {scenario.name!r}, {scenario.path}); choose a "
-                               "shorter --out")
+        return OutputPathError(f"--out {out_dir}: the name is too long for the file system; "
+                               f"{_whose(scenario, None)}")
     where = exc.filename if exc.filename and not str(exc.filename).endswith(".f64") else (
         f"{out_dir}/ (the run's rows)")
     return OSError(exc.errno, f"cannot write the result ({exc.strerror or exc}); nothing was "
@@ -194,7 +216,7 @@ def _fly_and_write(path, scenario, system, options, writer, plots, direct,
                     result = run_system(system, options)
                 except InputError as exc:  # an FMU that changed after it was checked
                     raise ScenarioError(f"{path}: {exc}") from None
-                rejected = _rejection(path, result)
+                rejected = _rejection(path, result, scenario)
                 if rejected is None:
                     held.replay()  # the FMU and engine log lines, in order, after the run
             if rejected is not None:

@@ -422,6 +422,9 @@ def build_system(scenario: Scenario, direct: bool = False,
     if n_ticks > MAX_TICKS:
         raise ctx.err("duration", f"{scenario.duration:g} s are {n_ticks} ticks of "
                       f"{system.tick:g} s, more than the {MAX_TICKS} a run may have")
+    from mavigc.mission.precheck import check_parameters
+
+    check_parameters(scenario, system)  # what a component would refuse, before it starts
     return system, RunOptions(duration=scenario.duration, stop=mission_stops(scenario.stop),
                               check_finite=scenario.stop.check_finite,
                               validate=scenario.validate)

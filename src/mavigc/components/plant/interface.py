@@ -106,10 +106,11 @@ DECLARATION = Declaration(
                f"initial {name} (default: the paper's initial conditions)", value)
           for name, value in PAPER_INITIAL.items()),
         # > 0 (stepper.configure): min is the infimum
-        real("gps_period", "parameter", "s", "GPS sample period", DEFAULT_GPS_PERIOD,
-             min=0.0),
-        real("substep", "parameter", "s", "RK4 integration substep (at most)", DEFAULT_SUBSTEP,
-             min=0.0),
+        real("gps_period", "parameter", "s",
+             "GPS sample period (> 0, a whole number of communication steps)",
+             DEFAULT_GPS_PERIOD, min=0.0, step_multiple=True),
+        real("substep", "parameter", "s", "RK4 integration substep (at most; > 0)",
+             DEFAULT_SUBSTEP, min=0.0),
         integer("compiled_kernel", "calculatedParameter",
                 "1: the compiled RK4 kernel shipped in the FMU runs; 0: the Python stepper "
                 "(no kernel for this platform; same results)", 0, min=0, max=1),
