@@ -503,3 +503,44 @@ def test_a_default_out_name_too_long_names_the_scenario(box, capsys):
     one_line(err, "too long for the file system", f"the folder of scenario 'xxx", f"({path}, "
              "key 'name'); give --out or [output] dir")
     box.assert_clean()
+
+
+# ---- relative FMU paths from a scenario outside the repository (item 11) ------------------
+
+def _outside(tmp_path: Path, fmu_line: str) -> Path:
+    text = scenario_text().replace("\n[plant]\n", f"\n[plant]\n{fmu_line}\n", 1)
+    p = tmp_path / "elsewhere" / "s.toml"
+    p.parent.mkdir()
+    p.write_text(text)
+    return p
+
+
+def test_a_scenario_outside_the_repository_finds_the_repository_fmus(tmp_path, monkeypatch):
+    """`fmus/native/MavPlant.fmu` in a scenario outside the repository was found only from
+    the repository root; now the repository mav-igc runs from is tried too."""
+    from mavigc.mission.scenario import install_root, load_scenario
+
+    root = install_root()
+    if root is None or not (root / "fmus" / "MavPlant.fmu").is_file():
+        pytest.skip("an editable install with fmus/ built (make fmus)")
+    monkeypatch.chdir(tmp_path)
+    sc = load_scenario(_outside(tmp_path, 'fmu = "fmus/MavPlant.fmu"'))
+    assert sc.component("plant").fmu == (root / "fmus" / "MavPlant.fmu").resolve()
+
+
+def test_the_hint_for_a_missing_fmu_says_where_it_is_or_how_to_build_it(tmp_path,
+                                                                        monkeypatch):
+    """The hint said `python build_fmus.py --out fmus` even when the FMU existed elsewhere,
+    and never --native. Now: the file where it exists, else the build that makes it."""
+    from mavigc.mission.errors import ScenarioError
+    from mavigc.mission.scenario import load_scenario
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fmus" / "native").mkdir(parents=True)
+    (tmp_path / "fmus" / "native" / "Other.fmu").write_bytes(b"x")
+    with pytest.raises(ScenarioError, match=r"fmus/native/Other.fmu exists: give that path"):
+        load_scenario(_outside(tmp_path, 'fmu = "somewhere/Other.fmu"'))
+    (tmp_path / "elsewhere" / "s.toml").unlink()
+    (tmp_path / "elsewhere").rmdir()
+    with pytest.raises(ScenarioError, match=r"mav-igc build --native --out fmus/native"):
+        load_scenario(_outside(tmp_path, 'fmu = "fmus/native/Nowhere.fmu"'))

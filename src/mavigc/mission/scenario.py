@@ -158,11 +158,44 @@ def repo_root(start: Path) -> Path:
     return Path.cwd()
 
 
+def install_root() -> Path | None:
+    """The mav-igc checkout this code runs from (an editable install, the repository:
+    pyproject.toml beside src/mavigc), else None (an installed package)."""
+    here = Path(__file__).resolve()
+    root = here.parents[3] if len(here.parents) > 3 else None
+    if root is not None and (root / "pyproject.toml").is_file() and (
+            root / "src" / "mavigc").is_dir():
+        return root
+    return None
+
+
+def lookup_bases(base: Path) -> list[Path]:
+    """Where a relative file name in a scenario is looked for, in order: the scenario's
+    folder, the repository holding it, the repository mav-igc runs from (a scenario
+    copied out of the repository still finds fmus/...), the working folder."""
+    bases = [base, repo_root(base.resolve()), install_root(), Path.cwd()]
+    return [b for b in dict.fromkeys(bases) if b is not None]
+
+
+def _fmu_hint(value: str) -> str:
+    """What to do about an FMU that is found nowhere: the same file name elsewhere in the
+    repository's fmus/ (another build), or the build command that makes it."""
+    name = Path(value).name
+    native = "native" in Path(value).parts
+    roots = [r for r in dict.fromkeys([install_root(), Path.cwd()]) if r is not None]
+    found = [p for r in roots for p in sorted((r / "fmus").rglob(name))
+             if (r / "fmus").is_dir() and p.is_file()]
+    if found:
+        return f" ({found[0]} exists: give that path, or a path relative to the scenario)"
+    how = "mav-igc build --native --out fmus/native" if native else "mav-igc build --out fmus"
+    return (f" (build the {'native ' if native else ''}FMUs in the working folder: {how}, "
+            "or give the path of one you have)")
+
+
 def _resolve_file(ctx: Reader, value: str, key: str, what: str) -> Path:
     p = Path(value)
     base = ctx.path.parent
-    candidates = [p] if p.is_absolute() else [base / p, repo_root(base.resolve()) / p,
-                                               Path.cwd() / p]
+    candidates = [p] if p.is_absolute() else [b / p for b in lookup_bases(base)]
     folder = None
     for c in candidates:
         try:
@@ -177,7 +210,7 @@ def _resolve_file(ctx: Reader, value: str, key: str, what: str) -> Path:
     if folder is not None:
         raise ctx.err(key, f"{what} file '{value}' is a folder ({folder}), expected a file")
     looked = ", ".join(dict.fromkeys(str(c) for c in candidates))
-    hint = " (build the FMUs: python build_fmus.py --out fmus)" if what == "FMU" else ""
+    hint = _fmu_hint(value) if what == "FMU" else ""
     raise ctx.err(key, f"{what} file '{value}' not found (looked in {looked}){hint}")
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from mavigc.fmi.datafile import decode, parse_toml, read_bytes
 from mavigc.fmi.errors import FileReadError, InputError
-from mavigc.mission.scenario import build_system, load_scenario, repo_root
+from mavigc.mission.scenario import build_system, load_scenario, lookup_bases
 
 __all__ = ["CampaignError", "Distribution", "Dispersion", "Campaign", "RunSpec",
            "load_campaign", "set_key", "get_key", "DISTRIBUTIONS", "RUNNERS", "MAX_RUNS",
@@ -441,7 +441,7 @@ def _resolve(path: Path, value: str) -> Path | None:
     p = Path(value)
     if p.is_absolute():
         return p if p.is_file() else None
-    for base in (path.parent, repo_root(path.parent.resolve()), Path.cwd()):
+    for base in lookup_bases(path.parent):  # as a scenario's files (mission.scenario)
         if (base / p).is_file():
             return (base / p).resolve()
     return None
