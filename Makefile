@@ -19,11 +19,22 @@ $(STAMP): pyproject.toml
 	echo "make: $(VENV) ready in $$(( $$(date +%s) - t0 )) s"
 	@touch $(STAMP)
 
-fmus: $(STAMP)
-	@echo "make: building the FMUs into fmus/"
+# the FMUs are rebuilt only when what goes into them changed (the vendored packages, the
+# builders, the registry): `make demo` a second time flies at once; `make -B fmus` forces
+FMU_SOURCES := build_fmus.py src/mavigc/__init__.py src/mavigc/registry.py \
+	src/mavigc/mission/buildcli.py $(shell find src/mavigc/fmi src/mavigc/components -type f \
+	\( -name '*.py' -o -name '*.c' -o -name '*.h' -o -name '*.toml' -o -name '*.json' \) \
+	-not -path '*/__pycache__/*' 2>/dev/null)
+FMU_STAMP := fmus/.built
+
+$(FMU_STAMP): $(STAMP) $(FMU_SOURCES)
+	@echo "make: building the FMUs into fmus/ (their sources changed since the last build)"
 	$(PY) build_fmus.py --out fmus
 	$(PY) build_fmus.py --native --out fmus/native
 	$(PY) build_fmus.py --native --fmi 3 --out fmus/native3
+	@touch $(FMU_STAMP)
+
+fmus: $(FMU_STAMP)
 
 # every platform from one command: the native FMUs, FMI 2.0 and 3.0, cross-compiled with
 # zig (pip install ziglang, installed here if missing) into fmus/cross/fmi2, fmus/cross/fmi3
@@ -49,7 +60,7 @@ check-platforms: $(STAMP)
 	fi
 	MAV_IGC_PLATFORMS=1 $(PY) -m pytest -q -s tests/test_platforms.py
 
-demo: $(STAMP) fmus
+demo: $(STAMP) $(FMU_STAMP)
 	@echo "make: flying the 100 m x 200 m rectangle through the three FMUs -> results/rectangle/"
 	$(VENV)/bin/mav-igc run scenarios/rectangle.toml --out results/rectangle
 
@@ -62,7 +73,7 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not integration and not slow"
 
-bench: $(STAMP) fmus
+bench: $(STAMP) $(FMU_STAMP)
 	@echo "make: every benchmark (4 min measured on 2 idle cores, 15.5 on busy ones; progress on stderr, the table on stdout)"
 	@$(PY) -c "import jsbsim" 2>/dev/null || { echo "make: installing jsbsim (the bench extra: JSBSim's c172x, the peer workload)"; $(PY) -m pip install --quiet jsbsim || echo "make bench: jsbsim cannot be installed here; the JSBSim rows are skipped"; }
 	$(PY) -m benchmarks.run
@@ -80,4 +91,4 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks build_fmus.py
 
 clean:
-	rm -rf $(VENV) results fmus/*.fmu fmus/native fmus/native3 fmus/cross
+	rm -rf $(VENV) results fmus/*.fmu fmus/native fmus/native3 fmus/cross $(FMU_STAMP)

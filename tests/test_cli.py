@@ -207,7 +207,13 @@ def test_a_gain_that_fails_its_screen_is_never_written(tmp_path, capsys, monkeyp
     # with a passing screen the same candidate 1 is written, with its acceptance record
     monkeypatch.setattr(robustness, "screen", lambda *a, **k: {
         "passed": True, "flights": 98, "failures": []})
+    capsys.readouterr()
     assert main(["design", "--out", str(out), "--attempts", "2"]) == 0
+    printed = capsys.readouterr().out
+    # how to fly them (issue 22): the two lines a scenario needs
+    assert f'gain_file = "{out.resolve()}"' in printed
+    assert f'rollhold_gain_file = "{(out.parent / "rollhold_gain.json").resolve()}"' in printed
+    assert "zeta nan" not in printed
     doc = json.loads(out.read_text())
     assert doc["acceptance"]["attempt"] == 1 and doc["acceptance"]["missions"]["flights"] == 98
     assert (out.parent / "rollhold_gain.json").exists()

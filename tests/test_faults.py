@@ -544,3 +544,117 @@ def test_the_hint_for_a_missing_fmu_says_where_it_is_or_how_to_build_it(tmp_path
     (tmp_path / "elsewhere").rmdir()
     with pytest.raises(ScenarioError, match=r"mav-igc build --native --out fmus/native"):
         load_scenario(_outside(tmp_path, 'fmu = "fmus/native/Nowhere.fmu"'))
+
+
+# ---- what a newcomer trips over (item 12) ---------------------------------------------
+
+_BLOCK = """
+import os, sys
+_blocked = set(os.environ["MAV_TEST_BLOCK"].split(","))
+
+
+class _NotInstalled:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in _blocked:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
+
+
+sys.meta_path.insert(0, _NotInstalled())
+"""
+
+
+def _without(tmp_path: Path, *modules: str) -> dict:
+    """The environment of a process in which `modules` are not installed."""
+    site = tmp_path / "site-block"
+    site.mkdir(exist_ok=True)
+    (site / "sitecustomize.py").write_text(_BLOCK)
+    return {**os.environ, "MAV_TEST_BLOCK": ",".join(modules),
+            "PYTHONPATH": os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH"))
+                                          if p)}
+
+
+def test_design_without_the_design_extra_is_one_line_naming_it(tmp_path):
+    """`pip install .` (no extras) and `mav-igc design`: was a ModuleNotFoundError
+    traceback for cvxpy; now one line naming the extra, exit 1, before any work."""
+    out = tmp_path / "g.json"
+    p = subprocess.run([*MAV, "design", "--quick", "--out", str(out)], cwd=tmp_path,
+                       env=_without(tmp_path, "cvxpy", "clarabel"), capture_output=True,
+                       text=True, timeout=900)
+    assert p.returncode == 1, p.stderr
+    one_line(p.stderr.strip().splitlines(), "mav-igc design: error: mav-igc design needs the "
+             "design extra (cvxpy is not installed): pip install 'mav-igc[design]'")
+    assert not out.exists()
+
+
+def test_plots_without_matplotlib_are_one_warning_and_the_data_are_written(tmp_path):
+    out = tmp_path / "out"
+    p = subprocess.run([*MAV, "run", str(ROOT / "scenarios" / "straight.toml"), "--direct",
+                        "--quiet", "--out", str(out)], cwd=tmp_path,
+                       env=_without(tmp_path, "matplotlib"), capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr
+    one_line(p.stderr.strip().splitlines(), "warning: plots skipped: No module named "
+             "'matplotlib'", "pip install 'mav-igc[plots]'", "--no-plots skips them")
+    assert sorted(x.name for x in out.iterdir()) == ["summary.json", "summary.md",
+                                                     "timeseries.csv"]
+
+
+def test_waypoints_within_r_t_of_the_one_before_are_warned(box, capsys, caplog):
+    """Two waypoints closer than r_t were both "reached" at the same instant, silently."""
+    import re
+
+    from badinput import in_process
+
+    text = re.sub(r"waypoints = \[.*?\n\]", "waypoints = [[100.0, 0.0], [104.0, 3.0], "
+                  "[200.0, 0.0]]", scenario_text(), flags=re.S)
+    path = box.file("s.toml", text)
+    code, _err, _ = in_process(["run", path, "--direct", "--quiet", "--no-plots", "--out",
+                                box.root / "out"], capsys)
+    assert code in (0, 1)
+    warned = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    one_line(warned, f"{path}: waypoint 1 (104, 3) is 5.0 m from waypoint 0, within "
+             "r_t = 10 m", "key 'supervisor.waypoints[1]'")
+
+
+def test_an_over_damped_mode_is_said_not_zeta_nan():
+    from mavigc.mission.designcli import _mode
+
+    text = _mode({"wn": 13.8, "zeta": float("nan"), "pole": -13.8, "poles": [[-13.8, 0.0]]})
+    assert "nan" not in text and "over-damped: real pole -13.80 1/s" in text
+    assert _mode({"wn": 36.6, "zeta": 0.475}) == "36.6 rad/s zeta 0.475"
+
+
+def test_campaign_wind_direction_in_degrees_as_the_scenarios(tmp_path):
+    """[wind] from_deg (degrees, as a scenario's wind_from_deg) gives the components
+    `from` gives in radians; both at once are refused, naming the key."""
+    from test_campaign import _campaign
+
+    from mavigc.mission.campaign.spec import CampaignError, load_campaign
+
+    base = '[wind]\ninitial = "air"\nspeed = 2.0\n'
+    deg = load_campaign(_campaign(tmp_path, "", name="d.toml", runs=1,
+                                  head=base + "from_deg = 270.0\n"))
+    rad = load_campaign(_campaign(tmp_path, "", name="r.toml", runs=1,
+                                  head=base + "from = 4.71238898038469\n"))
+    _, a = deg.scenario_doc(deg.run(0))
+    _, b = rad.scenario_doc(rad.run(0))
+    assert a == pytest.approx(b, abs=1e-12) and a["plant.parameters.wind_east"] == \
+        pytest.approx(2.0)  # from the west: the air moves east
+    assert "wind.from_deg" in deg.columns()
+    with pytest.raises(CampaignError, match="wind.from_deg"):
+        load_campaign(_campaign(tmp_path, "", name="b.toml", runs=1,
+                                head=base + "from = 1.0\nfrom_deg = 90.0\n"))
+
+
+def test_campaign_summary_md_names_the_metrics_with_their_units(tmp_path):
+    from test_campaign import _campaign
+
+    out = tmp_path / "o"
+    p = subprocess.run([*MAV, "campaign", str(_campaign(tmp_path, "", runs=2)), "--out",
+                        str(out), "--no-plots", "--quiet"], capture_output=True, text=True,
+                       cwd=ROOT, timeout=900)
+    assert p.returncode == 0, p.stderr
+    md = (out / "summary.md").read_text()
+    assert "| cross-track error, RMS [m] (`cross_track_rms_m`) |" in md
+    assert "| airspeed, least [m/s] (`airspeed_min`) |" in md

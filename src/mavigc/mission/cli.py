@@ -162,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mav-igc {args._name}: error: not available ({args._missing})", file=sys.stderr)
         return 1
     from mavigc.cosim.interrupt import end_start_up, restore, signal_name, terminate_like_ctrl_c
+    from mavigc.mission.extras import MissingExtraError
 
     end_start_up()  # from here a signal is an exception (cleanups run), no longer an exit
     old_term = terminate_like_ctrl_c()  # SIGTERM: an exception like Ctrl-C; cleanups run
@@ -184,11 +185,29 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(exc, "signum", 2)
         print(f"mav-igc {args._name}: interrupted by {signal_name(signum)}", file=sys.stderr)
         code = 128 + signum
+    except (MissingExtraError, ImportError) as exc:  # an optional extra missing: one line
+        code = _missing_extra(args._name, exc)
     finally:
         sys.stdout.flush()
         sys.stdout = stdout
         restore(old_term)
     return code
+
+
+def _missing_extra(command: str, exc: Exception) -> int:
+    """One line for a command that needs an extra (cvxpy for design, matplotlib for the
+    plots) that is not installed (`mission.extras`); another ImportError is a bug."""
+    from mavigc.mission.extras import MissingExtraError, extra_of, install_hint
+
+    if isinstance(exc, MissingExtraError):
+        print(f"mav-igc {command}: error: {exc}", file=sys.stderr)
+        return 1
+    extra = extra_of(getattr(exc, "name", None))
+    if extra is None:
+        raise exc
+    print(f"mav-igc {command}: error: needs the {extra} extra ({exc}): {install_hint(extra)}",
+          file=sys.stderr)
+    return 1
 
 
 def console_main() -> None:

@@ -163,6 +163,8 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
              f"up to {scenario.duration:g} s simulated "
              f"({system.n_ticks(scenario.duration)} ticks), {system.scheme}")
     log.debug("%s", intro)
+    for line in close_waypoints(scenario, system):
+        log.warning("%s", line)
     if console is not None:
         console.say(intro)
     try:  # the folder's temporary sibling, now: the run streams its rows into it
@@ -179,6 +181,35 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
     except BaseException:
         writer.abort()
         raise
+
+
+def close_waypoints(scenario: Scenario, system, most: int = 3) -> list[str]:
+    """Warnings for waypoints within r_t of the one before (the first: of the start):
+    both are "reached" at the same instant, which a mission rarely means."""
+    import math
+
+    r_t = supervisor_r_t(system)
+    wps = scenario.waypoints
+    if not r_t or not wps:
+        return []
+    plant = system.component("plant")
+    start = []
+    for a in ("north", "east"):
+        var = plant.interface.variables.get(f"init_{a}")
+        start.append(plant.parameters.get(f"init_{a}", var.start if var is not None else 0.0))
+    lines, prev, prev_name = [], tuple(float(v or 0.0) for v in start), "the start"
+    for i, (n, e) in enumerate(wps):
+        d = math.hypot(n - prev[0], e - prev[1])
+        if d < r_t:
+            lines.append(f"{scenario.path}: waypoint {i} ({n:g}, {e:g}) is {d:.1f} m from "
+                         f"{prev_name}, within r_t = {r_t:g} m: it counts as reached the "
+                         f"moment {'the flight starts' if i == 0 else f'waypoint {i - 1} is'}"
+                         f" (key 'supervisor.waypoints[{i}]')")
+        prev, prev_name = (n, e), f"waypoint {i}"
+    if len(lines) > most:
+        lines = lines[:most] + [f"{scenario.path}: and {len(lines) - most} more waypoint(s) "
+                                f"within r_t of the one before"]
+    return lines
 
 
 def _whose(scenario: Scenario, out) -> str:

@@ -33,6 +33,7 @@ def _numeric(values) -> bool:
 
 def _label(col: str) -> str:
     units = {"wind.speed": "wind speed [m/s]", "wind.from": "wind from [deg]",
+             "wind.from_deg": "wind from [deg]",
              "plant.parameters.wind_north": "wind north [m/s]",
              "plant.parameters.wind_east": "wind east [m/s]"}
     if col in units:
@@ -57,10 +58,19 @@ def make_plots(campaign: Campaign, out_dir: Path, rows: list[dict]) -> list[str]
 
     made: list[str] = []
 
-    def save(fig, name):
-        fig.tight_layout()
-        fig.savefig(Path(out_dir) / name, dpi=110)
-        plt.close(fig)
+    def save(fig, name, layout=True):
+        import io
+
+        from mavigc.mission.campaign.store import write_atomic
+
+        if layout:
+            fig.tight_layout()
+        buf = io.BytesIO()
+        try:
+            fig.savefig(buf, dpi=110, format="png")
+        finally:
+            plt.close(fig)
+        write_atomic(Path(out_dir) / name, buf.getvalue())  # whole or not at all
         made.append(name)
 
     n = len(rows)
@@ -135,7 +145,12 @@ def make_plots(campaign: Campaign, out_dir: Path, rows: list[dict]) -> list[str]
     save(fig, "trajectories.png")
 
     # success against each dispersed variable
-    cols = [c for c in campaign.columns() if len({repr(r.get(c)) for r in rows}) > 1]
+    # the wind's north and east components follow from its speed and direction: their
+    # panels would repeat those two
+    derived = ({campaign.wind.north_key, campaign.wind.east_key} if campaign.wind is not None
+               else set())
+    cols = [c for c in campaign.columns()
+            if c not in derived and len({repr(r.get(c)) for r in rows}) > 1]
     if len(campaign.scenarios) > 1:
         cols = ["scenario", *cols]
     if cols:
@@ -151,7 +166,7 @@ def make_plots(campaign: Campaign, out_dir: Path, rows: list[dict]) -> list[str]
                            label=f"all runs {100 * overall:.1f} %")
             if _numeric(vals):
                 x = np.asarray(vals, dtype=float)
-                if col == "wind.from":
+                if col == "wind.from":  # radians in the file: shown in degrees
                     x = np.rad2deg(x)
                 nb = int(max(2, min(10, round(math.sqrt(len(x) / 4)))))
                 edges = np.unique(np.quantile(x, np.linspace(0, 1, nb + 1)))
@@ -174,7 +189,7 @@ def make_plots(campaign: Campaign, out_dir: Path, rows: list[dict]) -> list[str]
                 for xc, c in zip(centres, cnt, strict=True):
                     ax.text(xc, -7, str(c), fontsize=7, ha="center", va="center",
                             color="0.4")
-                if col == "wind.from":
+                if col in ("wind.from", "wind.from_deg"):
                     ax.set_xticks([0, 90, 180, 270, 360], ["0 N", "90 E", "180 S", "270 W",
                                                            "360 N"])
             else:
@@ -200,12 +215,15 @@ def make_plots(campaign: Campaign, out_dir: Path, rows: list[dict]) -> list[str]
             ax.set_xlabel(_label(col))
             ax.set_ylabel("complete runs [%]")
             ax.grid(alpha=0.3)
-        axes.flat[0].legend(fontsize=7, loc="upper right")
         for ax in list(axes.flat)[len(cols):]:
             ax.set_visible(False)
+        handles, labels = axes.flat[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=len(handles), fontsize=8,
+                   frameon=False)  # below the panels: never over a point
         fig.suptitle(f"{title}: success against each dispersed value (bars: 95 % Wilson "
                      "interval; numbers below 0: runs per bin)", fontsize=10)
-        save(fig, "success.png")
+        fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+        save(fig, "success.png", layout=False)
 
     # CDF of the cross-track error
     fig, ax = plt.subplots(figsize=(8, 4.6))

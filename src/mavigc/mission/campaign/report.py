@@ -146,6 +146,25 @@ def summarize_rows(campaign: Campaign, rows: list[dict]) -> dict[str, Any]:
     }
 
 
+#: what each metric of summary.md is, with its unit (the JSON keys stay as they are)
+METRIC_LABELS = {
+    "cross_track_rms_m": "cross-track error, RMS [m]",
+    "cross_track_max_m": "cross-track error, maximum [m]",
+    "airspeed_min": "airspeed, least [m/s]", "airspeed_max": "airspeed, greatest [m/s]",
+    "altitude_min": "altitude, least [m]", "altitude_max": "altitude, greatest [m]",
+    "elevator_min_deg": "elevator, least [deg]", "elevator_max_deg": "elevator, greatest [deg]",
+    "rudder_min_deg": "rudder, least [deg]", "rudder_max_deg": "rudder, greatest [deg]",
+    "thrust_max_n": "thrust, greatest [N]", "roll_hold_time_s": "time in roll-hold mode [s]",
+    "effort_elevator_rms_deg": "elevator effort, RMS from trim [deg]",
+    "effort_rudder_rms_deg": "rudder effort, RMS from trim [deg]",
+    "effort_thrust_rms_n": "thrust effort, RMS from trim [N]",
+    "saturation_elevator": "elevator at a limit [share of the flight, 0-1]",
+    "saturation_rudder": "rudder at a limit [share of the flight, 0-1]",
+    "saturation_thrust": "thrust at a limit [share of the flight, 0-1]",
+    "time_to_complete_s": "time to complete [s] (complete runs)",
+}
+
+
 def _pct(v: float | None, scale: float = 1.0, digits: int = 2) -> str:
     return "-" if v is None else f"{v * scale:.{digits}f}"
 
@@ -183,12 +202,12 @@ def summary_md(s: dict[str, Any], plots: list[str]) -> str:
     for m in show:
         p = s["metrics"].get(m)
         if p:
-            lines.append(f"| {m} | {p['n']} | {p['p50']:.3g} | {p['p95']:.3g} | "
-                         f"{p['max']:.3g} |")
+            lines.append(f"| {METRIC_LABELS.get(m, m)} (`{m}`) | {p['n']} | {p['p50']:.3g} | "
+                         f"{p['p95']:.3g} | {p['max']:.3g} |")
     t = s["time_to_complete_s"]
     if t:
-        lines.append(f"| time_to_complete_s (complete runs) | {t['n']} | {t['p50']:.3g} | "
-                     f"{t['p95']:.3g} | {t['max']:.3g} |")
+        lines.append(f"| {METRIC_LABELS['time_to_complete_s']} (`time_to_complete_s`) | "
+                     f"{t['n']} | {t['p50']:.3g} | {t['p95']:.3g} | {t['max']:.3g} |")
     lines.append("")
     for label, wps in s["waypoints"].items():
         lines += [f"Waypoints of `{label}` (closest approach [m]):", "",
@@ -219,13 +238,19 @@ def write_report(campaign: Campaign, out_dir: Path, interrupted: bool = False,
     summary["timing"] = {**(timing or {}), "run_wall_time_s": percentiles(walls)}
     made: list[str] = []
     if plots and rows:
+        import logging
+
         from mavigc.mission.campaign.plots import make_plots
 
         try:
             made = make_plots(campaign, out_dir, rows)
+        except OSError:
+            raise  # a full disk: named by the caller, never a summary linking missing plots
+        except ImportError as exc:  # matplotlib is an extra
+            logging.getLogger(__name__).warning(
+                "campaign plots skipped: %s; the plots need the plots extra (pip install "
+                "'mav-igc[plots]'), --no-plots skips them", exc)
         except Exception as exc:  # plots are a view; never lose the data for them
-            import logging
-
             logging.getLogger(__name__).warning("campaign plots failed: %s", exc)
     write_atomic(out_dir / "summary.json", json.dumps(summary, indent=2, allow_nan=False)
                   + "\n")

@@ -53,7 +53,7 @@ _TOP_KEYS = {"name", "description", "scenarios", "runs", "seed", "runner", "time
 _DIST_KEYS = {"uniform": {"low", "high"}, "normal": {"mean", "std", "low", "high"},
               "choice": {"values", "weights"}, "grid": {"values"},
               "integers": {"low", "high"}, "seed": set(), "constant": {"value"}}
-_WIND_KEYS = {"speed", "from", "initial", "north_key", "east_key"}
+_WIND_KEYS = {"speed", "from", "from_deg", "initial", "north_key", "east_key"}
 _OUTPUT_KEYS = {"dir", "plots", "track_period"}
 #: file-valued keys: a dispersed value is a file name relative to the campaign file
 _FILE_KEYS = ("fmu", "gain_file", "rollhold_gain_file", "param_file")
@@ -370,7 +370,8 @@ class Campaign:
                 set_key(doc, d.target, spec.values[d.column])
         if self.wind is not None:
             speed = spec.values.get("wind.speed", 0.0)
-            frm = spec.values.get("wind.from", 0.0)
+            frm = (math.radians(spec.values["wind.from_deg"]) if "wind.from_deg" in spec.values
+                   else spec.values.get("wind.from", 0.0))
             wn, we = -speed * math.cos(frm), -speed * math.sin(frm)  # blowing towards
             set_key(doc, self.wind.north_key, wn)
             set_key(doc, self.wind.east_key, we)
@@ -589,10 +590,14 @@ def _wind(raw: dict, err) -> tuple[WindSpec, list[Dispersion]] | None:
                   "init_w are relative to the air) or \"ground\" (relative to NED, as "
                   f"the scenario says), got {_show(w.get('initial'))}")
     dispersions = []
-    for part in ("speed", "from"):
+    if "from" in w and "from_deg" in w:
+        raise err("wind.from_deg", "give the direction once: from_deg [deg] (as a scenario's "
+                  "wind_from_deg) or from [rad], not both")
+    frm = "from_deg" if "from_deg" in w else "from"
+    for part in ("speed", frm):
         if part not in w:
-            raise err(f"wind.{part}", "missing (speed [m/s], from [rad] clockwise from "
-                      "north, the direction the wind blows from)")
+            raise err(f"wind.{part}", "missing (speed [m/s], and from_deg [deg] or from [rad]: "
+                      "the direction the wind blows from, clockwise from north)")
         d = _distribution(err, w[part], f"wind.{part}")
         vals = d.args.get("values", [d.args.get("value", 0.0)])
         if not all(_num(v) for v in vals):
