@@ -1,5 +1,5 @@
 # mav-igc: every target creates the virtual environment it needs.
-# Durations below were measured on a shared 2-core VM (README, "Quick start").
+# Durations: docs/benchmarks.md, each with its date and the machine's load.
 PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python >= 3.11 is needed; set PYTHON=...)"; exit 2; }
 	@echo "make: creating $(VENV) and installing mav-igc with its test, design and plot extras"
-	@echo "      (once; measured 87 s and 3.5 min on busy 2-core VMs: numpy, scipy, cvxpy, ...)"
+	@echo "      (once; measured 84-87 s on the shared 2-core VM at load 2-8, 2026-12-16 and -25: numpy, scipy, cvxpy, ...)"
 	@t0=$$(date +%s) && \
 	echo "  [1/3] $(PYTHON) -m venv $(VENV)" && $(PYTHON) -m venv $(VENV) && \
 	echo "  [2/3] upgrading pip" && $(PY) -m pip install --quiet --upgrade pip && \
@@ -65,8 +65,8 @@ demo: $(STAMP) $(FMU_STAMP)
 	$(VENV)/bin/mav-igc run scenarios/rectangle.toml --out results/rectangle
 
 test: $(STAMP)
-	@echo "make: every test, in-process and FMU integration (7.5 min measured on 2 idle cores,"
-	@echo "      9.5 on busy ones; make test-fast, under 2 min, is the edit-run loop)"
+	@echo "make: every test, in-process and FMU integration; how long it takes, measured with"
+	@echo "      the machine's load: docs/benchmarks.md (make test-fast is the edit-run loop)"
 	$(PY) -m pytest -q
 
 # the in-process tests without FMU builds, syntheses or calibrations: the edit-run loop
@@ -74,7 +74,7 @@ test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not integration and not slow"
 
 bench: $(STAMP) $(FMU_STAMP)
-	@echo "make: every benchmark (4 min measured on 2 idle cores, 15.5 on busy ones; progress on stderr, the table on stdout)"
+	@echo "make: every benchmark (its durations, each with its date and load: docs/benchmarks.md; progress on stderr, the table on stdout)"
 	@$(PY) -c "import jsbsim" 2>/dev/null || { echo "make: installing jsbsim (the bench extra: JSBSim's c172x, the peer workload)"; $(PY) -m pip install --quiet jsbsim || echo "make bench: jsbsim cannot be installed here; the JSBSim rows are skipped"; }
 	$(PY) -m benchmarks.run
 

@@ -120,7 +120,7 @@ def in_process(argv: list[str], capsys) -> tuple[int, list[str], str]:
 
 
 def subprocess_run(argv: list[str], box: Sandbox,
-                   timeout: float = 300) -> tuple[int, list[str], str]:
+                   timeout: float = 900) -> tuple[int, list[str], str]:
     """`python -m mavigc.mission.cli argv` in the sandbox (cwd work/, TMPDIR tmp/)."""
     p = subprocess.run([*MAV, *map(str, argv)], cwd=box.work, env=box.env(), capture_output=True,
                        text=True, timeout=timeout)
@@ -207,7 +207,9 @@ def start(argv: list[str], box: Sandbox, env: dict | None = None) -> subprocess.
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
-def wait_for(predicate, timeout: float = 300.0, what: str = "") -> None:
+def wait_for(predicate, timeout: float = 900.0, what: str = "") -> None:
+    """Wait until predicate() holds; the deadline only turns a hang into a failure (no
+    test depends on how long something takes, issue 22)."""
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:

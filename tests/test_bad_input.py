@@ -339,7 +339,7 @@ def _closed_stdout(argv, box) -> tuple[int, str]:
                          stderr=subprocess.PIPE, text=True)
     p.stdout.close()
     err = p.stderr.read()
-    return p.wait(timeout=300), err
+    return p.wait(timeout=900), err
 
 
 @pytest.mark.parametrize("argv, code", [(["trim", "--airspeed", "20"], 1), (["trim"], 0),
@@ -438,7 +438,7 @@ def test_interrupted_campaign_removes_its_helpers_temporary_folders(box):
     wait_for(lambda: runs.is_file() and len(runs.read_text().splitlines()) >= 2, what="2 rows")
     assert any(p.name.startswith("mav-igc-helper-") for p in box.tmp.iterdir())
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=900)
     assert proc.returncode == 143, err
     one_line(err.strip().splitlines(), "mav-igc campaign: interrupted by SIGTERM",
              f"runs kept in {out}", "--resume completes it")
@@ -459,7 +459,7 @@ def test_sigterm_during_a_command_is_143_and_one_line(box):
          "import mavigc.mission.plantcli as m; m.run_trim = lambda a: os.kill(os.getpid(), "
          "signal.SIGTERM) or 0; sys.exit(cli.main(['trim']))"],
         cwd=box.work, env=box.env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    out, err = proc.communicate(timeout=120)
+    out, err = proc.communicate(timeout=900)
     assert proc.returncode == 143, err
     one_line(err.strip().splitlines(), "mav-igc trim: interrupted by SIGTERM")
     box.assert_clean()

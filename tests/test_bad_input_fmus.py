@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import signal
-import time
 import zipfile
 from fnmatch import fnmatch
 from pathlib import Path
@@ -24,6 +23,7 @@ from badinput import (
     long_scenario_text,
     one_line,
     scenario_text,
+    signal_at_tick_env,
     start,
     subprocess_run,
     wait_for,
@@ -140,19 +140,17 @@ def _extracted(box) -> int:
     return sum(1 for p in box.tmp.iterdir() if p.is_dir())
 
 
-def _interrupt_run(fmus, box, signals, pause=1.0):
-    """Start `mav-igc run` on an hour-long mission, wait until its three FMUs are extracted
-    (instantiated right after), then send `signals` (0.01 s apart)."""
+def _interrupt_run(fmus, box, signals):
+    """`mav-igc run` on an hour-long mission through the FMUs, signalled by itself at its
+    50th tick, then (a second signal) at the next read of the interrupt flag: in the
+    middle of the run whatever the load (it was "1 s after the FMUs were extracted", which
+    on a loaded machine came before the first step)."""
     path = box.file("long.toml", long_scenario_text(fmus=fmus))
     box.snapshot()
     out = box.root / "out"
-    proc = start(["run", path, "--quiet", "--out", out], box)
-    wait_for(lambda: _extracted(box) >= 3 or proc.poll() is not None, what="the FMUs")
-    time.sleep(pause)
-    for s in signals:
-        proc.send_signal(s)
-        time.sleep(0.01)
-    _, err = proc.communicate(timeout=300)
+    plan = [(50 + j, s) for j, s in enumerate(signals)]
+    proc = start(["run", path, "--quiet", "--out", out], box, signal_at_tick_env(box, *plan))
+    _, err = proc.communicate(timeout=900)
     return proc.returncode, err.strip().splitlines(), out
 
 
@@ -169,7 +167,7 @@ def test_fmu_run_interrupted_writes_its_partial_result(sig, fmus, box):
     summary = json.loads((out / "summary.json").read_text())
     t = summary["sim_time_s"]
     assert summary["status"] == "interrupted" and "Fatal" not in summary["reason"]
-    assert 0.0 < t < 3600.0 and f"t={t:g} s" in line
+    assert 0.9 <= t <= 1.0 and f"t={t:g} s" in line  # tick 49 or 50 of 0.02 s
     rows = (out / "timeseries.csv").read_text().splitlines()
     assert len(rows) == 1 + round(t / 0.02) + 1
     assert sorted(box.tmp.iterdir()) == [] and sorted(box.work.iterdir()) == []
@@ -204,9 +202,8 @@ def test_fmu_campaign_interrupted_leaves_no_extracted_fmus(fmus, box):
         return any(sum(1 for q in h.iterdir() if q.is_dir()) >= 3 for h in helpers)
 
     wait_for(lambda: fmus_extracted() or proc.poll() is not None, what="the helper's FMUs")
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    proc.send_signal(signal.SIGTERM)  # extracting or flying: either way nothing may stay
+    _, err = proc.communicate(timeout=900)
     assert proc.returncode == 143, err
     one_line(err.strip().splitlines(), "mav-igc campaign: interrupted by SIGTERM; 0 of 2 runs",
              "--resume completes it")

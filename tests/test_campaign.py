@@ -17,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -517,46 +516,32 @@ def test_crash_and_hang_are_recorded_and_the_campaign_goes_on(tmp_path):
     assert s["status_counts"]["crashed"] == 1 and s["status_counts"]["timeout"] == 1
 
 
-_SLOW = """
-import time
-import mavigc.mission.campaign.worker as w
-_real = w.run_task
-def run_task(task):
-    if task["index"] >= 2:
-        time.sleep(2.0)
-    return _real(task)
-w.run_task = run_task
-"""
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupt_keeps_finished_runs_and_resume_completes(tmp_path, sig):
     path = _campaign(tmp_path, _MIX, runs=10, duration=None)
     ref = tmp_path / "ref"
     run_campaign(load_campaign(path), ref, workers=2, progress=False, plots=False)
     out = tmp_path / "o"
-    # runs from index 2 on take 2 s longer (the helper sleeps first), so the interrupt
-    # lands mid-campaign however fast the machine is
-    site = tmp_path / "site"
-    site.mkdir()
-    (site / "sitecustomize.py").write_text(_SLOW)
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-        p for p in (str(site), os.environ.get("PYTHONPATH", "")) if p)}
+    # runs from index 2 on wait for a file that never comes (the helper waits first), so
+    # the interrupt lands mid-campaign, with exactly runs 0 and 1 done, however loaded the
+    # machine (it was "2 s longer each", a bet on the machine's speed)
+    env = {**_site(tmp_path, _GATE), "MAV_TEST_GATE": str(tmp_path / "never"),
+           "MAV_TEST_GATE_FROM": "2"}
     # SIGINT as at a terminal: a shell's background job (make test &) inherits it ignored
     proc = subprocess.Popen([*MAV, "campaign", str(path), "--out", str(out), "--workers",
                              "1", "--no-plots", "--quiet"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = out / "runs.jsonl"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and not (runs.is_file() and len(
-            runs.read_text().splitlines()) >= 2):
-        time.sleep(0.1)
+    from badinput import wait_for
+
+    wait_for(lambda: runs.is_file() and len(runs.read_text().splitlines()) >= 2
+             or proc.poll() is not None, timeout=900, what="2 rows")
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=900)
     assert proc.returncode == 128 + sig, err  # 130 SIGINT, 143 SIGTERM (as mav-igc run)
     kept = list(read_rows(runs))
-    assert 2 <= len(kept) < 10 and "--resume completes it" in err
+    assert len(kept) == 2 and "--resume completes it" in err
     assert json.loads((out / "summary.json").read_text())["interrupted"]
     # no run was recorded as failed by the interruption itself
     assert all(r["status"] not in ("crashed", "timeout") for r in kept)

@@ -139,7 +139,7 @@ def test_bad_output_or_design_input_is_one_line_exit_2(argv):
     """Checked before any work: no traceback, nothing written (the design would take minutes)."""
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", *argv], capture_output=True,
-                       text=True, cwd=root, timeout=120)
+                       text=True, cwd=root, timeout=900)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
 
@@ -162,7 +162,9 @@ def test_design_that_finds_no_gain_is_one_line_exit_1_and_writes_nothing(
     # without --quiet the progress lines come first; the verdict is still the last line
     assert main(["design", "--seed", "9", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[0].startswith("design: about") and "robust targets" in err[-1], err
+    assert err[0].startswith("design: per candidate: ") and "robust targets" in err[-1], err
+    assert "measured 31 s on this project's idle 2-core VM" in err[0] and "here now: load " \
+        in err[0]
     assert not out.exists() and not (out.parent.exists() and any(out.parent.iterdir()))
 
 

@@ -285,7 +285,7 @@ def run_driver(python: str | Path, spec: dict, folder: Path, env: dict | None = 
     drv = write_driver(folder)
     (folder / "spec.json").write_text(json.dumps(spec))
     proc = subprocess.run([str(python), str(drv), "spec.json", "out.json"], cwd=folder,
-                          env=env, capture_output=True, text=True, timeout=300)
+                          env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, f"driver failed ({proc.returncode}):\n{proc.stderr[-3000:]}"
     return json.loads((folder / "out.json").read_text())
 
@@ -735,7 +735,7 @@ def _fresh_venv(root: Path, base: str | None = None) -> Path:
     venv = root / "venv"
     base = base or getattr(sys, "_base_executable", sys.executable)
     subprocess.run([base, "-m", "venv", str(venv)], check=True, env=clean_env(),
-                   capture_output=True, timeout=300)
+                   capture_output=True, timeout=900)
     py = venv / "bin" / "python"
     proc = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--only-binary", ":all:",
                            "fmpy", "numpy"], env=clean_env(), capture_output=True, text=True,

@@ -500,7 +500,7 @@ def test_a_default_out_name_too_long_names_the_scenario(box, capsys):
     box.snapshot()
     code, err, _ = in_process(["run", path, "--direct", "--quiet"], capsys)
     assert code == 2
-    one_line(err, "too long for the file system", f"the folder of scenario 'xxx", f"({path}, "
+    one_line(err, "too long for the file system", "the folder of scenario 'xxx", f"({path}, "
              "key 'name'); give --out or [output] dir")
     box.assert_clean()
 
@@ -628,9 +628,8 @@ def test_an_over_damped_mode_is_said_not_zeta_nan():
 def test_campaign_wind_direction_in_degrees_as_the_scenarios(tmp_path):
     """[wind] from_deg (degrees, as a scenario's wind_from_deg) gives the components
     `from` gives in radians; both at once are refused, naming the key."""
-    from test_campaign import _campaign
-
     from mavigc.mission.campaign.spec import CampaignError, load_campaign
+    from test_campaign import _campaign
 
     base = '[wind]\ninitial = "air"\nspeed = 2.0\n'
     deg = load_campaign(_campaign(tmp_path, "", name="d.toml", runs=1,
@@ -658,3 +657,23 @@ def test_campaign_summary_md_names_the_metrics_with_their_units(tmp_path):
     md = (out / "summary.md").read_text()
     assert "| cross-track error, RMS [m] (`cross_track_rms_m`) |" in md
     assert "| airspeed, least [m/s] (`airspeed_min`) |" in md
+
+
+def test_a_pool_child_of_the_executable_keeps_pythons_signal_handlers(tmp_path):
+    """The robustness screen's spawn pool imports the `mav-igc` script again in each child:
+    the start-up handler must not go with it (a pool ends its children with SIGTERM, which
+    then printed "interrupted by SIGTERM while starting" into `design`'s output)."""
+    code = ("import multiprocessing as mp, signal\n"
+            "from mavigc.mission.entry import main  # as the mav-igc script: unguarded\n"
+            "def handlers(_):\n"
+            "    return (signal.getsignal(signal.SIGTERM) is signal.SIG_DFL,\n"
+            "            signal.getsignal(signal.SIGINT) is signal.default_int_handler)\n"
+            "if __name__ == '__main__':\n"
+            "    with mp.get_context('spawn').Pool(1) as pool:\n"
+            "        print(pool.map(handlers, [0]))\n")
+    script = tmp_path / "mav-igc-like.py"
+    script.write_text(code)
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[(True, True)]" and p.stderr == ""

@@ -328,7 +328,7 @@ def test_calls_after_fatal_get_fatal_again_and_never_crash(built_fmus, tmp_path)
     script.write_text(_AFTER_FATAL)
     proc = subprocess.run([sys.executable, str(script), str(built_fmus("MavPlant")),
                            str(Path(__file__).parent)], capture_output=True, text=True,
-                          timeout=120)
+                          timeout=900)
     assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["fatal"] == out["get_after"] == out["step_after"] == out["fatal_b"] == FATAL

@@ -250,7 +250,7 @@ def test_vendored_modules_import_from_the_shipped_bytecode(built_fmus):
     import sys
 
     proc = subprocess.run([sys.executable, "-c", _IMPORT_COUNTING, str(built_fmus(TOYLAG))],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     got = json.loads(proc.stdout.strip().splitlines()[-1])
     assert got["cached"] and got["cached"].endswith(".pyc")

@@ -94,7 +94,7 @@ def _run_host(exe, folder, md, steps, env, start):
     args = [str(exe), str(folder), md.coSimulation.modelIdentifier, md.guid, str(steps),
             repr(STEP), ",".join(str(v.valueReference) for v in outs)]
     args += [f"{var[k].valueReference}={v!r}" for k, v in start.items()]
-    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=120)
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=900)
     return proc, outs
 
 

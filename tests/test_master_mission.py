@@ -108,7 +108,7 @@ def test_a_failed_run_says_its_reason_once_without_logger_prefixes(tmp_path, sta
     path.write_text(path.read_text().replace("init_h = 20.0", "init_h = 0.0"))
     p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "run", str(path), "--out",
                         str(tmp_path / "res"), "--no-plots"], capture_output=True, text=True,
-                       timeout=300)
+                       timeout=900)
     assert p.returncode == 1, p.stderr
     both = p.stdout + p.stderr
     assert both.count("ground contact") == 1, both

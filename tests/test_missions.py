@@ -90,7 +90,7 @@ def test_parameter_rejected_at_initialization_is_bad_input(fmus, tmp_path):
     scen.write_text(scen.read_text().replace('reach_check = "any"', 'reach_check = "all"'))
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", "run", str(scen), "--out",
-                        str(out), "--quiet"], capture_output=True, text=True, timeout=120)
+                        str(out), "--quiet"], capture_output=True, text=True, timeout=900)
     assert p.returncode == 2, p.stderr
     errors = [ln for ln in p.stderr.splitlines() if "error" in ln.lower()]
     assert errors == [errors[-1]] and "supervisor" in errors[-1] and "'all'" in errors[-1], \

@@ -60,7 +60,7 @@ def probe(tmp_path_factory) -> Path:
 def _lines(exe: Path, mode: str, lines: list[str], tmp_path: Path) -> list[str]:
     f = tmp_path / f"{mode}.txt"
     f.write_text("\n".join(lines) + "\n")
-    proc = subprocess.run([str(exe), mode, str(f)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([str(exe), mode, str(f)], capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     return proc.stdout.splitlines()
 

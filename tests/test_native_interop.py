@@ -121,7 +121,7 @@ def test_the_documented_fmu_host_command_runs_a_native_fmu_without_python(tmp_pa
     md = read_model_description(str(plant))
     proc = subprocess.run([str(exe), str(folder), "MavPlant", md.guid, "50", "0.02", "6,7,8",
                            "0=-0.25"], capture_output=True, text=True, env=host_env(),
-                          timeout=120)
+                          timeout=900)
     assert proc.returncode == 0, proc.stderr
     rows = [[float(x) for x in ln.split(",")] for ln in proc.stdout.splitlines()]
     f = __import__("test_conformance").Fmu(plant)
@@ -255,7 +255,7 @@ def _venv_with_fmpy_only(root: Path, base: str | None = None) -> Path:
     venv = root / "venv"
     base = base or getattr(sys, "_base_executable", sys.executable)
     subprocess.run([base, "-m", "venv", str(venv)], check=True, env=clean_env(),
-                   capture_output=True, timeout=300)
+                   capture_output=True, timeout=900)
     py = venv / "bin" / "python"
     proc = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--only-binary", ":all:",
                            "fmpy"], env=clean_env(), capture_output=True, text=True,
@@ -310,7 +310,7 @@ def test_fmpy_alone_in_a_fresh_venv_runs_the_native_plant(tmp_path, which):
     script = tmp_path / "run.py"
     script.write_text(_FMPY_ONLY)
     proc = subprocess.run([str(py), str(script), str(plant)], capture_output=True, text=True,
-                          env=clean_env(), cwd=tmp_path, timeout=300)
+                          env=clean_env(), cwd=tmp_path, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["problems"] == []
@@ -334,13 +334,13 @@ def test_fmpy_alone_in_a_fresh_venv_runs_the_native_plant(tmp_path, which):
     assert out["rows"] == rows
     for name in ("MavPlant", "IgcController", "WaypointSupervisor"):
         cli = subprocess.run([str(py.parent / "fmpy"), "validate", str(native_fmu(name))],
-                             capture_output=True, text=True, env=clean_env(), timeout=300)
+                             capture_output=True, text=True, env=clean_env(), timeout=900)
         assert cli.returncode == 0 and "No problems found" in cli.stdout, (name, cli.stdout,
                                                                           cli.stderr)
     csv = tmp_path / "plant.csv"
     sim = subprocess.run([str(py.parent / "fmpy"), "simulate", str(plant), "--stop-time", "1",
                           "--output-file", str(csv)], capture_output=True, text=True,
-                         env=clean_env(), cwd=tmp_path, timeout=300)
+                         env=clean_env(), cwd=tmp_path, timeout=900)
     assert sim.returncode == 0, sim.stderr[-2000:]
     lines = csv.read_text().splitlines()
     assert lines[0].startswith('"time"') and len(lines) > 40, lines[:3]

@@ -44,7 +44,7 @@ def probe(tmp_path_factory) -> Path:
 
 
 def _probe(exe: Path, *args: str) -> str:
-    proc = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     return proc.stdout.strip()
 

@@ -135,7 +135,7 @@ def _run_modes(path: str) -> dict:
     for mode in ("python", "c"):
         env = dict(os.environ, MAV_IGC_KERNEL=mode)
         proc = subprocess.run([sys.executable, "-c", _RUN, path], env=env,
-                              capture_output=True, text=True, timeout=120)
+                              capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, proc.stderr[-2000:]
         out[mode] = json.loads(proc.stdout.strip().splitlines()[-1])
     return out

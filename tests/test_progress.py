@@ -9,7 +9,6 @@ import io
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -60,43 +59,62 @@ def test_in_a_log_a_stage_is_a_start_and_an_end_line():
     assert len(lines) == 3 and "\r" not in err.getvalue() and out.getvalue() == ""
 
 
-def test_a_long_stage_in_a_log_says_it_is_alive_at_most_every_log_every_s():
+class _Clock:
+    """A clock the test moves: progress reads it instead of the machine's (no test waits
+    on wall time, issue 22)."""
+
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_a_long_stage_in_a_log_says_it_is_alive_at_most_every_log_every_s(monkeypatch):
+    import mavigc.mission.progress as progress
+
+    clock = _Clock()
+    monkeypatch.setattr(progress.time, "perf_counter", clock)
     err = io.StringIO()
     ui = Console(out=io.StringIO(), err=err, log_every_s=0.2)
-    t0 = time.perf_counter()
     with ui.stage("GA search", total=6, unit="generation") as st:
         for _ in range(6):
-            time.sleep(0.12)
+            clock.t += 0.12  # 0.72 s of work in steps of 0.12 s: a line at 0.24, 0.48, 0.72
             st.advance(best="gamma 1.2")
         st.close()  # closing twice prints the end line once
-    took = time.perf_counter() - t0
     lines = err.getvalue().splitlines()
     beats = [ln for ln in lines if "so far)" in ln]
-    assert 2 <= len(beats) <= took / 0.2 + 0.5, lines  # a line per >= 0.2 s of work
+    assert len(beats) == 3, lines  # a line per >= 0.2 s of work, never more
     assert beats[0].startswith("GA search: ") and "/6 generations, best gamma 1.2" in beats[0]
     assert sum("done in" in ln for ln in lines) == 1
 
 
 def test_a_stage_that_reports_nothing_still_beats_in_a_log():
-    """A design that runs one long solver call must not be silent: the heartbeat."""
+    """A design that runs one long solver call must not be silent: the heartbeat thread
+    prints on its own (waited for as a condition: two lines, however loaded the machine)."""
+    from badinput import wait_for
+
     err = io.StringIO()
     ui = Console(out=io.StringIO(), err=err, log_every_s=0.2)
-    t0 = time.perf_counter()
+
+    def beats():
+        return [ln for ln in err.getvalue().splitlines() if "so far)" in ln]
+
     with ui.stage("LMI certificate", total=1, unit="solve"):
-        time.sleep(0.7)
-    took = time.perf_counter() - t0
-    beats = [ln for ln in err.getvalue().splitlines() if "so far)" in ln]
-    assert 2 <= len(beats) <= took / 0.2 + 0.5, beats
-    assert beats[0].startswith("LMI certificate: 0/1 solves (")
+        wait_for(lambda: len(beats()) >= 2, what="two heartbeat lines")
+    assert beats()[0].startswith("LMI certificate: 0/1 solves (")
 
 
 def test_on_a_terminal_a_bar_with_the_status_then_the_end_line():
+    from badinput import wait_for
+
     out, err = _Tty(), _Tty()
     ui = Console(out=out, err=err, bars=True)
     with ui.stage("runs", total=4, unit="run") as st:
         for k in range(4):
-            time.sleep(0.3)  # the bar redraws at most every 0.25 s
             st.advance(failures=k)
+            # drawn within 0.25 s or by the heartbeat's refresh: a condition, not a sleep
+            wait_for(lambda k=k: f"{k + 1}/4" in err.getvalue(), what=f"the bar at {k + 1}")
     text = err.getvalue()
     assert "\r" in text and "runs:" in text and "failures 3" in text and "run/s" in text
     assert text.rstrip().splitlines()[-1].split("\r")[-1].startswith("runs: done in")
@@ -141,7 +159,7 @@ def test_a_stage_left_by_an_exception_says_so():
 
 def _run(args, **kw):
     return subprocess.run([*MAV, *args], capture_output=True, text=True, cwd=ROOT,
-                          timeout=300, **kw)
+                          timeout=900, **kw)
 
 
 def test_run_in_a_log_one_line_on_stderr_the_summary_on_stdout(tmp_path):

@@ -51,7 +51,7 @@ def fmu_path(built_fmus):
 
 def run(fmu_path, waypoints):
     proc = subprocess.run([sys.executable, "-c", RUN, str(fmu_path), waypoints],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
 

@@ -113,7 +113,7 @@ def test_role_table_and_direct_loop_follow_in_the_patched_tree(patched_src):
         f"r = run_direct({str(ROOT / 'scenarios' / 'straight.toml')!r}, duration=1.0).result\n"
         "print(r.columns.index('plant.speed'), r.signal('plant.speed')[-1])\n")
     out = subprocess.run([sys.executable, "-c", code], env={"PYTHONPATH": str(patched_src),
-                         "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=120)
+                         "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr
     index, value = out.stdout.split()
     assert int(index) == 15 and 7.0 < float(value) < 9.0

@@ -42,7 +42,8 @@ import time
 from collections.abc import Iterable, Iterator, Sequence
 from typing import IO, Any
 
-__all__ = ["Console", "Stage", "about", "bars_wanted", "duration", "process_elapsed"]
+__all__ = ["Console", "Stage", "about", "bars_wanted", "duration", "process_elapsed",
+           "load_now"]
 
 
 def duration(seconds: float) -> str:
@@ -66,6 +67,20 @@ def about(seconds: float) -> str:
         return f"about {max(1, round(s / 5) * 5 if s >= 10 else round(s))} s"
     m = s / 60
     return f"about {m:.1f} min" if m < 3 else f"about {round(m)} min"
+
+
+def load_now() -> str:
+    """'load 3.2 on 2 cores': this machine's 1-minute load average and its usable cores,
+    the condition a measured duration must be read against."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return "load unknown"
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return f"load {load:.1f} on {cores} core{'s' if cores != 1 else ''}"
 
 
 def _plural(unit: str, n: float) -> str:

@@ -74,8 +74,10 @@ log = logging.getLogger(__name__)
 
 #: the longest run a scenario may ask for [s] (a 53 g MAV flies about 15 min on a charge)
 MAX_DURATION = 3600.0
-#: the most base ticks of one run: the recorder keeps 8 bytes per output and tick (one
-#: million ticks of the three FMUs' 43 outputs: 344 MB); 3600 s at 0.02 s are 180 000
+#: the most base ticks of one run: a recording in memory (the API, campaigns) keeps 8 bytes
+#: per output and tick (one million ticks of the three FMUs' 43 outputs: 344 MB); `mav-igc
+#: run` streams its rows to disk instead (mission/README.md, "Memory"); 3600 s at 0.02 s
+#: are 180 000
 MAX_TICKS = 1_000_000
 
 #: the roles in the order their components are listed (instantiated, recorded)
