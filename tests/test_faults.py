@@ -677,3 +677,33 @@ def test_a_pool_child_of_the_executable_keeps_pythons_signal_handlers(tmp_path):
                        cwd=tmp_path, timeout=900)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == "[(True, True)]" and p.stderr == ""
+
+
+def test_an_interrupted_campaign_writes_its_table_without_plots_and_says_so(tmp_path):
+    """Ctrl-C in a campaign with plots: the table and summary are written at once, the
+    plots skipped (--resume draws them), and stderr says so and how to stop at once."""
+    from test_campaign import _GATE, _campaign, _site
+
+    path = _campaign(tmp_path, "", runs=4)
+    out = tmp_path / "o"
+    env = {**_site(tmp_path, _GATE), "MAV_TEST_GATE": str(tmp_path / "never"),
+           "MAV_TEST_GATE_FROM": "1"}
+    proc = subprocess.Popen([*MAV, "campaign", str(path), "--out", str(out), "--workers", "1",
+                             "--quiet"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    runs = out / "runs.jsonl"
+    wait_for(lambda: runs.is_file() and len(runs.read_text().splitlines()) >= 1
+             or proc.poll() is not None, what="run 0")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=900)
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert lines[0] == ("campaign t: interrupted: writing the table and summary without plots "
+                        "(Ctrl-C again to stop now; runs.jsonl keeps every finished run, "
+                        "--resume completes it and draws them)"), err
+    assert not list(out.glob("*.png")) and (out / "table.csv").is_file()
+    p = subprocess.run([*MAV, "campaign", str(path), "--out", str(out), "--resume", "--quiet"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert (out / "success.png").is_file() or (out / "trajectories.png").is_file()

@@ -392,6 +392,11 @@ def _run(campaign, out_dir, ui, client, scheduler, workers, resume, timeseries,
                   "done" if sys.exc_info()[0] is None else "failed")
     wall = time.perf_counter() - t_start
     with_plots = campaign.plots if plots is None else plots
+    if interrupted and lost is None and with_plots:  # Ctrl-C: the person waits; data first
+        plots = with_plots = False
+        ui.warn(f"campaign {campaign.name}: interrupted: writing the table and summary "
+                "without plots (Ctrl-C again to stop now; runs.jsonl keeps every finished "
+                "run, --resume completes it and draws them)")
     with ui.status(f"writing {out_dir}/ (table, summary" + (", plots)" if with_plots else ")")):
         try:
             summary = _report(campaign, out_dir, interrupted, plots, wall, ran, client,
