@@ -2,9 +2,10 @@
 
 Exit codes: 0 every waypoint reached or declared infeasible by the algorithm;
 1 the mission failed (crash, stall, divergence, timeout with waypoints pending,
-missed waypoint, FMU error); 2 bad input (raised as InputError, printed by the CLI);
-130 / 143 interrupted by SIGINT / SIGTERM (the partial result is written, status
-"interrupted").
+missed waypoint, FMU error), or its result could not be written (a full disk: one line
+naming the file; nothing written); 2 bad input (raised as InputError, printed by the CLI;
+also another mav-igc writing the same --out); 130 / 143 interrupted by SIGINT / SIGTERM
+(the partial result is written without its plots, status "interrupted").
 """
 
 from __future__ import annotations
