@@ -101,6 +101,10 @@ BAD = {
 def test_bad_scenario_is_one_line_exit_2_no_output(case, tmp_path, capsys, monkeypatch):
     text, expected = BAD[case]
     monkeypatch.chdir(tmp_path)  # no fmus/ here, so only 'missing_fmu' reaches the files
+    import mavigc.mission.scenario
+
+    # nor from the checkout mav-igc runs from (fmus/ may be built there)
+    monkeypatch.setattr(mavigc.mission.scenario, "install_root", lambda: None)
     path = tmp_path / "x.toml"
     path.write_text(textwrap.dedent(text))
     out = tmp_path / "out"
