@@ -163,10 +163,11 @@ def assert_component_rejects(box: Sandbox, capsys, text: str, role: str, key: st
     box.assert_clean(out)
 
 
-# The process signals itself at the n-th tick of its run (its n-th read of the executors'
-# once-a-tick interrupt flag, master.interrupt.PENDING), then again at each later count
-# listed: a signal "in the middle of the run" whatever the machine's load, where a signal
-# sent "0.5 s after the start" found runs that had not taken a step (issue 22).
+# The process signals itself at its n-th read of the executors' interrupt flag
+# (cosim.interrupt.PENDING: read once a tick by the Python loops, once a chunk of ticks by
+# the C loop), then again at each later count listed: a signal "in the middle of the run"
+# whatever the machine's load, where a signal sent "0.5 s after the start" found runs that
+# had not taken a step (issue 22).
 _SIGNAL_AT_TICK = """
 import os, signal
 import mavigc.cosim.interrupt as _interrupt
@@ -189,7 +190,7 @@ _interrupt.PENDING = _Counting(_interrupt.PENDING)
 
 
 def signal_at_tick_env(box: Sandbox, *plan: tuple[int, int]) -> dict:
-    """The environment of a process that signals itself: plan = (tick, signal), ..."""
+    """The environment of a process that signals itself: plan = (n-th read, signal), ..."""
     site = box.root / "site"
     site.mkdir(exist_ok=True)
     (site / "sitecustomize.py").write_text(_SIGNAL_AT_TICK)

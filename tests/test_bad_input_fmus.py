@@ -142,9 +142,10 @@ def _extracted(box) -> int:
 
 def _interrupt_run(fmus, box, signals):
     """`mav-igc run` on an hour-long mission through the FMUs, signalled by itself at its
-    50th tick, then (a second signal) at the next read of the interrupt flag: in the
-    middle of the run whatever the load (it was "1 s after the FMUs were extracted", which
-    on a loaded machine came before the first step)."""
+    50th read of the executor's interrupt flag (once a tick, or once a chunk of ticks in
+    the C loop), then (a second signal) at the next read: in the middle of the run
+    whatever the load (it was "1 s after the FMUs were extracted", which on a loaded
+    machine came before the first step)."""
     path = box.file("long.toml", long_scenario_text(fmus=fmus))
     box.snapshot()
     out = box.root / "out"
@@ -167,7 +168,9 @@ def test_fmu_run_interrupted_writes_its_partial_result(sig, fmus, box):
     summary = json.loads((out / "summary.json").read_text())
     t = summary["sim_time_s"]
     assert summary["status"] == "interrupted" and "Fatal" not in summary["reason"]
-    assert 0.9 <= t <= 1.0 and f"t={t:g} s" in line  # tick 49 or 50 of 0.02 s
+    # the 50th read of the flag: tick 49 of the Python loop, chunk 49 of the C loop (512
+    # ticks each): somewhere in the middle, never at the start or the end
+    assert 0.0 < t < 3600.0 and f"t={t:g} s" in line
     rows = (out / "timeseries.csv").read_text().splitlines()
     assert len(rows) == 1 + round(t / 0.02) + 1
     assert sorted(box.tmp.iterdir()) == [] and sorted(box.work.iterdir()) == []

@@ -163,7 +163,7 @@ def test_design_that_finds_no_gain_is_one_line_exit_1_and_writes_nothing(
     assert main(["design", "--seed", "9", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0].startswith("design: per candidate: ") and "robust targets" in err[-1], err
-    assert "measured 31 s on this project's idle 2-core VM" in err[0] and "here now: load " \
+    assert "measured 41 s on this project's 2-core VM at load" in err[0] and "here now: load " \
         in err[0]
     assert not out.exists() and not (out.parent.exists() and any(out.parent.iterdir()))
 

@@ -411,7 +411,8 @@ def test_peak_memory_does_not_grow_with_the_flight(tmp_path):
     """Peak RSS of `mav-igc run --direct` with its plots, flying and writing, for 600 s and
     3600 s of one straight leg: the rows stream to disk, the summary and the CSV read them
     in blocks and the plots draw at most MAX_ROWS points a line, so the peak is the same
-    within a few MB (measured 151 and 155 MB; main before issue 22: 184 and 355 MB)."""
+    within a few MB (measured 108 and 112 MB; main 4f493dc before issue 22: 122 and
+    262 MB)."""
     import re
 
     text = re.sub(r"waypoints = \[.*?\n\]", "waypoints = [[30000.0, 0.0]]",

@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 
 SOURCE = Path(__file__).resolve().parent / "c" / "mavloop.c"
 CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-Wall", "-Wextra")
-ABI = 1
+ABI = 2
 DONE, STOP, NONFINITE, FAIL, TERMINATE = range(5)
 KIND_REAL, KIND_INT, KIND_BOOL = range(3)
 WHAT = ("set inputs", "doStep", "get outputs")  # fail_what -> the engine's words
@@ -60,7 +60,7 @@ class MavLoop(ctypes.Structure):
                 ("stop_kind", _p), ("stop_idx", _p), ("stop_op", _p), ("stop_value", _p),
                 ("stop_hold", _p), ("stop_held", _p), ("check_finite", _i32),
                 ("stop_on_warning", _i32), ("hit", _i32), ("fail_unit", _i32),
-                ("fail_what", _i32), ("fail_status", _i32)]
+                ("fail_what", _i32), ("fail_status", _i32), ("row_base", _i64)]
 
 
 def mode() -> str:

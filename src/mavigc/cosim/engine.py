@@ -529,6 +529,7 @@ class _CLoop:
             assert a.flags.c_contiguous
         L.rows_r, L.rows_i = rec.rows_r.ctypes.data, rec.rows_i.ctypes.data
         L.record = rec.record
+        L.row_base = rec.base  # a spooled run: row k is at k - base of its buffer
         checks = stops._checks if stops else []
         kinds, where, ops, values, holds = [], [], [], [], []
         op_code = {"<": 0, "<=": 1, ">": 2, ">=": 3, "true": 4}
@@ -563,7 +564,11 @@ class _CLoop:
             while k < n_ticks:
                 if pending[0]:
                     return "interrupted", "", None
+                if rec.spool is not None and k - rec.base == rec.cap - 1:  # buffer full
+                    L.row_base = rec.spill()
                 k1 = min(n_ticks, k + self.CHUNK)
+                if rec.spool is not None:  # the rows of ticks k+1 .. k1 stay in the buffer
+                    k1 = min(k1, rec.base + rec.cap - 1)
                 rc = fn(ref, k, k1, k_ref)
                 done = k_out.value
                 if bar is not None:

@@ -83,10 +83,9 @@ def add_arguments_design(p: argparse.ArgumentParser) -> None:
 #: 171 s at load 6-18). No estimate is scaled from them: a single-thread speed probe was
 #: tried and measured 1.2x slower where the design took 3.6x longer (its solvers share
 #: the cores), so the figures are given as measured, beside the load now.
-_MEASURED = {"quick": "measured 17 s on this project's idle 2-core VM (load 0.7-1.0) and 59 s "
-                      "at load 4.1-5.0, 2026-12-25",
-             "full": "measured 31 s on this project's idle 2-core VM (load 1.0-1.6), "
-                     "2026-12-25"}
+_MEASURED = {"quick": "measured 28 s on this project's 2-core VM at load 1.9-2.4, 2026-12-25 "
+                      "(the code before the design merge: 17 s idle, 59 s at load 4-5)",
+             "full": "measured 41 s on this project's 2-core VM at load 2.4-2.7, 2026-12-25"}
 
 #: default output: a results folder, never the packaged gains (regenerate those on purpose
 #: with --out src/mavigc/components/igc/data/igc_gain.json, then re-run the missions and make test)

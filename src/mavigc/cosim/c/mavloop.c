@@ -28,7 +28,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#define MAV_LOOP_ABI 1
+#define MAV_LOOP_ABI 2
 
 enum { MAV_DONE = 0, MAV_STOP = 1, MAV_NONFINITE = 2, MAV_FAIL = 3, MAV_TERMINATE = 4 };
 enum { KIND_REAL = 0, KIND_INT = 1, KIND_BOOL = 2 };
@@ -85,6 +85,7 @@ typedef struct {
     int32_t stop_on_warning;
     int32_t hit;                   /* out: the stop condition that fired */
     int32_t fail_unit, fail_what, fail_status;   /* out: the failing call */
+    int64_t row_base;              /* the tick of rows_r's row 0 (a spooled run's buffer) */
 } MavLoop;
 
 int mav_loop_abi(void) { return MAV_LOOP_ABI; }
@@ -222,7 +223,7 @@ int mav_loop(MavLoop *L, int64_t k0, int64_t k1, int64_t *k_out) {
         }
         ++k;
         {
-            int64_t r = L->record ? k : 0;
+            int64_t r = L->record ? k - L->row_base : 0;
             memcpy(L->rows_r + r * L->nr, L->rbuf, (size_t)L->nr * sizeof(double));
             memcpy(L->rows_i + r * L->ni, L->ibuf, (size_t)L->ni * sizeof(int32_t));
         }
