@@ -708,3 +708,36 @@ def test_an_interrupted_campaign_writes_its_table_without_plots_and_says_so(tmp_
                        capture_output=True, text=True, cwd=ROOT, timeout=900)
     assert p.returncode == 0, p.stderr
     assert (out / "success.png").is_file() or (out / "trajectories.png").is_file()
+
+
+@pytest.mark.parametrize("argv", [
+    ["compare", "--no-suite", "--campaign", "CAMPAIGN"],
+    ["campaign", "CAMPAIGN"],
+    ["export-ssp", str(ROOT / "scenarios" / "straight.toml")],
+    ["build", "--only", "WaypointSupervisor"],
+    ["design", "--quick"],
+], ids=["compare", "campaign", "export-ssp", "build", "design"])
+def test_every_writer_is_refused_while_another_process_holds_its_output(argv, tmp_path):
+    """A process holds the lock of an output (mission.outlock, as a running writer does);
+    each writer given that output is refused before it works: one line, exit 2."""
+    from test_campaign import _campaign
+
+    out = tmp_path / ("out.ssp" if "export-ssp" in argv else "out.json" if "design" in argv
+                      else "out")
+    holder = subprocess.Popen([sys.executable, "-c", "import sys; from "
+                               "mavigc.mission.outlock import hold\n"
+                               f"with hold({str(out)!r}, what='the test'):\n"
+                               " print('held', flush=True)\n sys.stdin.read()"],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        camp = str(_campaign(tmp_path, "", runs=2))
+        args = [camp if a == "CAMPAIGN" else a for a in argv]
+        p = subprocess.run([*MAV, *args, "--out", str(out)], capture_output=True, text=True,
+                           cwd=tmp_path, timeout=900)
+    finally:
+        holder.stdin.close()
+        holder.wait()
+    assert p.returncode == 2, p.stderr
+    one_line(p.stderr.strip().splitlines(), f"--out {out}: another mav-igc is writing it "
+             "(pid ", ": the test)")

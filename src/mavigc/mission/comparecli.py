@@ -76,10 +76,6 @@ def _out(args) -> Path:
 
 
 def run_compare(args: argparse.Namespace) -> int:
-    from mavigc.components.plant.paper import STALL_SPEED
-    from mavigc.mission import compare as cmp
-    from mavigc.mission.campaign.store import write_atomic
-    from mavigc.mission.progress import Console
     from mavigc.mission.robustnesscli import _scenarios, _schemes
 
     choices = _choices(args.controller)
@@ -98,6 +94,18 @@ def run_compare(args: argparse.Namespace) -> int:
                              "suite or another campaign of this comparison)")
         names.append(name)
     out = _out(args)
+    from mavigc.mission.outlock import hold
+
+    with hold(out):  # one writer per folder: a second compare on --out is refused
+        return _compare(args, out, choices, schemes, paths, campaigns)
+
+
+def _compare(args, out: Path, choices, schemes, paths, campaigns) -> int:
+    from mavigc.components.plant.paper import STALL_SPEED
+    from mavigc.mission import compare as cmp
+    from mavigc.mission.campaign.store import write_atomic
+    from mavigc.mission.progress import Console
+
     files = ([cmp.suite_campaign(paths, schemes, out)] if paths else []) + campaigns
     comparison = cmp.Comparison(choices, tuple(files), out, args.runs)
     ui = Console()
