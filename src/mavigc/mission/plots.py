@@ -267,6 +267,15 @@ class _Stop(Exception):
     """after_each asked to stop (an interrupt): the plots written so far stay."""
 
 
+def _wrapped(label: str, width: int) -> str:
+    """A legend label in lines of at most `width` characters (its own line breaks kept)."""
+    import textwrap
+
+    if label.startswith("_"):  # matplotlib's "no label"
+        return label
+    return "\n".join(textwrap.fill(part, width) for part in label.split("\n"))
+
+
 def _compass(from_rad: float) -> str:
     """'270 deg (W)': a direction [rad clockwise from north] for a person."""
     deg = float(np.rad2deg(from_rad)) % 360.0
@@ -312,7 +321,15 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
     def titles(ax, what):
         pad = 14 if id(ax) in with_top else 6
         ax.set_title(f"{name}: {what}", loc="left", fontsize=10, pad=pad)
-        ax.set_title(outcome, loc="right", fontsize=8, color=outcome_color, pad=pad)
+        # a long reason (13 waypoints pending: their list) would run into the left title
+        shown = outcome if len(outcome) <= 52 else outcome[:49] + "..."
+        ax.set_title(shown, loc="right", fontsize=8, color=outcome_color, pad=pad)
+
+    def legend(ax, **kw):
+        """The legend beside the axes, its labels wrapped to the room there."""
+        h, lab = ax.get_legend_handles_labels()
+        width = 40 if kw.get("fontsize") == 8 else 30
+        ax.legend(h, [_wrapped(x, width) for x in lab], **{**side, **kw})
 
     def save(fig, fname, margins):
         fig.subplots_adjust(**margins)  # fixed margins: tight_layout cost a quarter
@@ -340,7 +357,7 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
                          linestyles=":")
             if label_top and j == 0 and events:  # the waypoint index on a top axis
                 top = a.secondary_xaxis("top")
-                every = max(1, len(events) // 40)  # at most about 40 labels
+                every = -(-len(events) // 20)  # at most 20 labels: they must not overlap
                 shown = events[::every]
                 top.set_xticks([te for te, _i, _st in shown],
                                [f"{i}" if st == "reached" else f"{i} {st}"
@@ -449,8 +466,9 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
             h, lab = ax.get_legend_handles_labels()
             wp_handle = Line2D([], [], ls="none", marker="o", ms=7, mfc="none", mec=_BAD, mew=1.2,
                                label="waypoint  (label: index: time reached)")
-            ax.legend(h + [wp_handle] + handles, lab + [wp_handle.get_label()]
-                      + [x.get_label() for x in handles], **{**side, "fontsize": 8})
+            ax.legend(h + [wp_handle] + handles,
+                      [_wrapped(x, 40) for x in lab + [wp_handle.get_label()]
+                       + [x.get_label() for x in handles]], **{**side, "fontsize": 8})
             ax.set_aspect("equal", adjustable="datalim")
             ax.margins(0.06)
             ax.set_xlabel("east [m]" + coarse)
@@ -476,8 +494,8 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
             a2.set_xlabel("time [s]" + coarse)
             a2.grid(True, alpha=0.3)
             time_marks((a1, a2))
-            a1.legend(**side)
-            a2.legend(**side)
+            legend(a1)
+            legend(a2)
             titles(a1, "miss distance and line-of-sight angle")
             save(fig, "miss_rho.png", narrow)
 
@@ -521,7 +539,7 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
             time_marks(ax)
             for a in ax:
                 a.grid(True, alpha=0.3)
-                a.legend(**side)
+                legend(a)
             titles(ax[0], "attitude and body rates")
             save(fig, "states.png", {**narrow, "top": 0.95, "bottom": 0.06, "hspace": 0.1})
 
@@ -581,7 +599,7 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
             time_marks(ax, hold=False)
             for a in ax:
                 a.grid(True, alpha=0.3)
-                a.legend(**side)
+                legend(a)
             titles(ax[0], "control inputs and airspeed")
             save(fig, "inputs.png", {**narrow, "top": 0.94, "bottom": 0.06, "hspace": 0.1})
 
@@ -605,7 +623,7 @@ def make_plots(out: Path, result, summary, context: PlotContext | None = None,
             a.set_xlabel("time [s]" + coarse)
             time_marks([a], hold=False)
             a.grid(True, alpha=0.3)
-            a.legend(**side)
+            legend(a)
             titles(a, "altitude")
             save(fig, "altitude.png", {**narrow, "top": 0.88, "bottom": 0.14})
 
