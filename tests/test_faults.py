@@ -667,8 +667,9 @@ def test_a_pool_child_of_the_executable_keeps_pythons_signal_handlers(tmp_path):
     code = ("import multiprocessing as mp, signal\n"
             "from mavigc.mission.entry import main  # as the mav-igc script: unguarded\n"
             "def handlers(_):\n"
-            "    return (signal.getsignal(signal.SIGTERM) is signal.SIG_DFL,\n"
-            "            signal.getsignal(signal.SIGINT) is signal.default_int_handler)\n"
+            "    from mavigc.cosim.interrupt import _exit_now\n"
+            "    return [signal.getsignal(s) is not _exit_now\n"
+            "            for s in (signal.SIGTERM, signal.SIGINT)]\n"
             "if __name__ == '__main__':\n"
             "    with mp.get_context('spawn').Pool(1) as pool:\n"
             "        print(pool.map(handlers, [0]))\n")
@@ -677,7 +678,7 @@ def test_a_pool_child_of_the_executable_keeps_pythons_signal_handlers(tmp_path):
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                        cwd=tmp_path, timeout=900)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.strip() == "[(True, True)]" and p.stderr == ""
+    assert p.stdout.strip() == "[[True, True]]" and p.stderr == ""
 
 
 def test_an_interrupted_campaign_writes_its_table_without_plots_and_says_so(tmp_path):
@@ -713,14 +714,22 @@ def test_an_interrupted_campaign_writes_its_table_without_plots_and_says_so(tmp_
 @pytest.mark.parametrize("argv", [
     ["compare", "--no-suite", "--campaign", "CAMPAIGN"],
     ["campaign", "CAMPAIGN"],
-    ["export-ssp", str(ROOT / "scenarios" / "straight.toml")],
+    pytest.param(["export-ssp", "SCENARIO"], marks=pytest.mark.integration),
     ["build", "--only", "WaypointSupervisor"],
     ["design", "--quick"],
 ], ids=["compare", "campaign", "export-ssp", "build", "design"])
-def test_every_writer_is_refused_while_another_process_holds_its_output(argv, tmp_path):
+def test_every_writer_is_refused_while_another_process_holds_its_output(argv, tmp_path,
+                                                                        request):
     """A process holds the lock of an output (mission.outlock, as a running writer does);
     each writer given that output is refused before it works: one line, exit 2."""
     from test_campaign import _campaign
+
+    if "SCENARIO" in argv:  # export-ssp reads the FMUs first: built ones
+        from badinput import with_fmus
+
+        scen = tmp_path / "s.toml"
+        scen.write_text(with_fmus(scenario_text(), request.getfixturevalue("fmus")))
+        argv = [str(scen) if a == "SCENARIO" else a for a in argv]
 
     out = tmp_path / ("out.ssp" if "export-ssp" in argv else "out.json" if "design" in argv
                       else "out")

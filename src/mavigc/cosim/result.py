@@ -213,6 +213,14 @@ class SpooledRunResult(RunResult):
             out[a:a + len(block)] = block[:, 0]
         return out
 
+    def in_memory(self) -> RunResult:
+        """The same result with its rows read into memory (the file may then go)."""
+        return RunResult(status=self.status, reason=self.reason, stop_signal=self.stop_signal,
+                         time=self.time, columns=list(self.columns), units=list(self.units),
+                         data=self.data, wall_time_s=self.wall_time_s,
+                         messages=list(self.messages), failed_role=self.failed_role,
+                         interrupt_signal=self.interrupt_signal)
+
 
 class RowSpool:
     """The writing side of a spool: blocks of rows appended to `path` (module doc of

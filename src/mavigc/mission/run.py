@@ -27,7 +27,7 @@ from mavigc.components.plant.paper import PAPER_TRIM
 from mavigc.cosim.direct import run_direct as run_direct_system
 from mavigc.cosim.engine import run_system
 from mavigc.cosim.interrupt import deferred
-from mavigc.cosim.result import RunResult
+from mavigc.cosim.result import RunResult, SpooledRunResult
 from mavigc.fmi.component import Stepper
 from mavigc.fmi.errors import InputError, OutputPathError
 from mavigc.mission.errors import ParameterRejectedError, ScenarioError
@@ -131,13 +131,17 @@ def default_out_dir(scenario: Scenario) -> Path:
 def run_scenario(path: Path | str, out: Path | str | None = None,
                  progress: bool | None = None, plots: bool | None = None,
                  direct: bool = False, scheme: str | None = None,
-                 console=None) -> MissionRun:
+                 console=None, keep_rows: bool = True) -> MissionRun:
     """Validate and run a scenario; write its result folder; return the run.
 
     progress=None shows a bar only when stderr is a terminal. direct=True runs the
     components' steppers in process (`cosim.direct`) instead of the FMUs. scheme
     overrides the scenario's `[system] scheme`. console: a `mission.progress.Console`
     for what a person sees (the run's line before it starts, "writing ..." on a terminal).
+    The rows stream to a spool in the result's temporary folder while it flies and are
+    written from there (memory bounded whatever the duration); keep_rows=True reads them
+    into `MissionRun.result` before the spool goes (for a caller that uses them: 8 bytes
+    per output and tick); `mav-igc run` passes False and its result then holds no rows.
     """
     scenario = load_scenario(path, check_fmus=not direct)
     if scheme is not None:
@@ -150,11 +154,11 @@ def run_scenario(path: Path | str, out: Path | str | None = None,
         raise OutputPathError(f"{exc}; {_whose(scenario, out)}") from None
     with hold(out_dir):  # one writer per folder: a second run --out here is refused
         return _run(path, scenario, system, options, out_dir, progress, plots, direct,
-                    console)
+                    console, keep_rows)
 
 
 def _run(path, scenario, system, options, out_dir, progress, plots, direct,
-         console) -> MissionRun:
+         console, keep_rows=True) -> MissionRun:
     if progress is None:
         progress = sys.stderr.isatty()
     intro = (f"{scenario.name}: {len(system.components)} "
@@ -174,7 +178,7 @@ def _run(path, scenario, system, options, out_dir, progress, plots, direct,
     try:
         return _fly_and_write(path, scenario, system,
                               replace(options, progress=progress, spool=writer.spool),
-                              writer, plots, direct, console)
+                              writer, plots, direct, console, keep_rows)
     except OSError as exc:  # the disk filled up, the folder went away: nothing written
         writer.abort()
         raise _cannot_write(exc, scenario, out_dir) from None
@@ -234,7 +238,7 @@ def _cannot_write(exc: OSError, scenario: Scenario, out_dir: Path) -> Exception:
 
 
 def _fly_and_write(path, scenario, system, options, writer, plots, direct,
-                   console) -> MissionRun:
+                   console, keep_rows=True) -> MissionRun:
     from mavigc.cosim.interrupt import PENDING
 
     out_dir = writer.out_dir
@@ -264,6 +268,8 @@ def _fly_and_write(path, scenario, system, options, writer, plots, direct,
             console.say(f"{scenario.name}: writing {out_dir}/ (timeseries.csv, summary"
                         + (", then the plots; Ctrl-C stops them, the data kept)"
                            if with_plots else ")"))
+        if keep_rows and isinstance(result, SpooledRunResult):
+            result = result.in_memory()  # the caller keeps the rows; the spool goes
         made = writer.finish(result, summary, plots=with_plots,
                              context=plot_context(scenario, system) if with_plots else None,
                              console=console, stop_plots=lambda: bool(PENDING[0]))

@@ -92,7 +92,7 @@ def run_run(args) -> int:
     ui = Console(quiet=args.quiet)
     mission = run_scenario(args.scenario, out=args.out, progress=ui.bars,
                            plots=False if args.no_plots else None, direct=args.direct,
-                           scheme=args.scheme, console=ui)
+                           scheme=args.scheme, console=ui, keep_rows=False)
     files = sorted(p.name for p in mission.out_dir.iterdir())
     ui.result(format_summary(mission.summary, mission.out_dir, ui.elapsed, files,
                              direct=args.direct))
