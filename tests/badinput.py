@@ -102,7 +102,8 @@ class Sandbox:
             assert self._tree(self.inp) == self._inputs, "the inputs changed"
         for o in outputs:
             assert not os.path.lexists(o), f"{o} was written"
-        assert sorted(p.name for p in self.root.iterdir()) == ["in", "tmp", "work"]
+        assert sorted(p.name for p in self.root.iterdir() if p.name != "site") == [
+            "in", "tmp", "work"]
 
 
 def in_process(argv: list[str], capsys) -> tuple[int, list[str], str]:
@@ -119,7 +120,7 @@ def in_process(argv: list[str], capsys) -> tuple[int, list[str], str]:
 
 
 def subprocess_run(argv: list[str], box: Sandbox,
-                   timeout: float = 300) -> tuple[int, list[str], str]:
+                   timeout: float = 900) -> tuple[int, list[str], str]:
     """`python -m mavigc.mission.cli argv` in the sandbox (cwd work/, TMPDIR tmp/)."""
     p = subprocess.run([*MAV, *map(str, argv)], cwd=box.work, env=box.env(), capture_output=True,
                        text=True, timeout=timeout)
@@ -136,29 +137,80 @@ def one_line(err: list[str], *fragments: str) -> str:
     return line
 
 
-def assert_component_rejects(box: Sandbox, capsys, text: str, role: str,
-                             *fragments: str) -> None:
-    """`mav-igc run` (in process, through the FMUs) of scenario `text`: exit 2, one stderr
-    line "<scenario>: component '<role>' rejected its parameters" with `fragments`, and
-    nothing left on disk."""
+def assert_component_rejects(box: Sandbox, capsys, text: str, role: str, key: str,
+                             *fragments: str, monkeypatch=None) -> None:
+    """`mav-igc run` (in process, through the FMUs, not quiet) of scenario `text`: exit 2,
+    one stderr line "<scenario>: key '<key>': ..." with `fragments` (the component's own
+    check, run before anything starts: `mission.precheck`), nothing left on disk. With
+    `monkeypatch`, also with that check off: the FMU refuses it at initialisation, and the
+    line still names the key (and the component), not the exception class."""
     path = box.file("s.toml", text)
     box.snapshot()
     out = box.root / "out"
+    code, err, _ = in_process(["run", path, "--out", out], capsys)
+    assert code == 2
+    line = one_line(err, f"{path}: key '{key}': ", *fragments)
+    assert "Error:" not in line.split(": key ", 1)[1], line
+    box.assert_clean(out)
+    if monkeypatch is None:
+        return
+    import mavigc.mission.precheck
+
+    monkeypatch.setattr(mavigc.mission.precheck, "check_parameters", lambda *a: None)
     code, err, _ = in_process(["run", path, "--quiet", "--out", out], capsys)
     assert code == 2
-    one_line(err, f"{path}: component '{role}' rejected its parameters", *fragments)
+    one_line(err, f"{path}: key '{key}': component '{role}' refused it: ", *fragments)
     box.assert_clean(out)
 
 
-def start(argv: list[str], box: Sandbox) -> subprocess.Popen:
+# The process signals itself at its n-th read of the executors' interrupt flag
+# (cosim.interrupt.PENDING: read once a tick by the Python loops, once a chunk of ticks by
+# the C loop), then again at each later count listed: a signal "in the middle of the run"
+# whatever the machine's load, where a signal sent "0.5 s after the start" found runs that
+# had not taken a step (issue 22).
+_SIGNAL_AT_TICK = """
+import os, signal
+import mavigc.cosim.interrupt as _interrupt
+_plan = [tuple(map(int, p.split(":"))) for p in os.environ["MAV_TEST_SIGNAL_AT_TICK"].split(",")]
+
+
+class _Counting(list):
+    reads = 0
+
+    def __getitem__(self, i):
+        _Counting.reads += 1
+        for n, sig in _plan:
+            if _Counting.reads == n:
+                os.kill(os.getpid(), sig)
+        return list.__getitem__(self, i)
+
+
+_interrupt.PENDING = _Counting(_interrupt.PENDING)
+"""
+
+
+def signal_at_tick_env(box: Sandbox, *plan: tuple[int, int]) -> dict:
+    """The environment of a process that signals itself: plan = (n-th read, signal), ..."""
+    site = box.root / "site"
+    site.mkdir(exist_ok=True)
+    (site / "sitecustomize.py").write_text(_SIGNAL_AT_TICK)
+    env = box.env()
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), env.get("PYTHONPATH")) if p)
+    env["MAV_TEST_SIGNAL_AT_TICK"] = ",".join(f"{n}:{int(s)}" for n, s in plan)
+    return env
+
+
+def start(argv: list[str], box: Sandbox, env: dict | None = None) -> subprocess.Popen:
     """`python -m mavigc.mission.cli argv` in the background, SIGINT not ignored (a shell's
     background job, `make test &`, would hand it down ignored)."""
-    return subprocess.Popen([*MAV, *map(str, argv)], cwd=box.work, env=box.env(),
+    return subprocess.Popen([*MAV, *map(str, argv)], cwd=box.work, env=env or box.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
-def wait_for(predicate, timeout: float = 300.0, what: str = "") -> None:
+def wait_for(predicate, timeout: float = 900.0, what: str = "") -> None:
+    """Wait until predicate() holds; the deadline only turns a hang into a failure (no
+    test depends on how long something takes, issue 22)."""
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:

@@ -139,7 +139,7 @@ def test_bad_output_or_design_input_is_one_line_exit_2(argv):
     """Checked before any work: no traceback, nothing written (the design would take minutes)."""
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     p = subprocess.run([sys.executable, "-m", "mavigc.mission.cli", *argv], capture_output=True,
-                       text=True, cwd=root, timeout=120)
+                       text=True, cwd=root, timeout=900)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
 
@@ -162,7 +162,9 @@ def test_design_that_finds_no_gain_is_one_line_exit_1_and_writes_nothing(
     # without --quiet the progress lines come first; the verdict is still the last line
     assert main(["design", "--seed", "9", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[0].startswith("design: about") and "robust targets" in err[-1], err
+    assert err[0].startswith("design: per candidate: ") and "robust targets" in err[-1], err
+    assert "measured 41 s on this project's 2-core VM at load" in err[0] and "here now: load " \
+        in err[0]
     assert not out.exists() and not (out.parent.exists() and any(out.parent.iterdir()))
 
 
@@ -207,7 +209,13 @@ def test_a_gain_that_fails_its_screen_is_never_written(tmp_path, capsys, monkeyp
     # with a passing screen the same candidate 1 is written, with its acceptance record
     monkeypatch.setattr(robustness, "screen", lambda *a, **k: {
         "passed": True, "flights": 98, "failures": []})
+    capsys.readouterr()
     assert main(["design", "--out", str(out), "--attempts", "2"]) == 0
+    printed = capsys.readouterr().out
+    # how to fly them (issue 22): the two lines a scenario needs
+    assert f'gain_file = "{out.resolve()}"' in printed
+    assert f'rollhold_gain_file = "{(out.parent / "rollhold_gain.json").resolve()}"' in printed
+    assert "zeta nan" not in printed
     doc = json.loads(out.read_text())
     assert doc["acceptance"]["attempt"] == 1 and doc["acceptance"]["missions"]["flights"] == 98
     assert (out.parent / "rollhold_gain.json").exists()
