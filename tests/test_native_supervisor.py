@@ -147,6 +147,10 @@ def _driven(path: Path, start: dict, inputs: list[dict]) -> list[list]:
 
 
 _WPS = "60,-2;130,6,24.5;150,40;110,60,18;60,30;20,-5,22"
+#: the first waypoint 5.5 m right of the track midway between the fixes at 4 and 5 s
+#: (29.9, 0.63) and (37.2, 0.41) m: both fixes 6.5-6.7 m from it, the track passing 5.5 m
+#: from it: a reach inside r_t = 6 m only at the propagated fix's closest approach
+_PASS = "33.57,6.02;130,6,24.5;150,40;110,60,18;60,30;20,-5,22"
 FLIGHT_CASES = {
     "flight_defaults": ({"waypoints": _WPS}, {}),
     "heading_as_course": ({"waypoints": _WPS, "chi_source": "heading"}, {}),
@@ -163,7 +167,28 @@ FLIGHT_CASES = {
                        {"turn_at": 3.0}),
     "slow_ground_speed": ({"waypoints": "25,1;20,-30,21"},
                           {"wind": (-7.5, 0.0), "crab": False, "turn_at": 1e9}),
+    # issue 21: registration between fixes, feasibility on the r_t disc, the tight turn
+    "propagated_pass": ({"waypoints": _PASS, "r_t": 6.0}, {}),
+    "propagated_pass_short": ({"waypoints": _PASS, "r_t": 6.0, "propagation_max": 0.3}, {}),
+    "paper_registration": ({"waypoints": _PASS, "r_t": 6.0, "reach_position": "fix",
+                            "feasibility_target": "point", "rollhold_tight": False}, {}),
+    "disc_always": ({"waypoints": _WPS, "feasibility": "always", "R_min": 30.0,
+                     "r_t": 12.0}, {}),
+    "tight_wide": ({"waypoints": "40,0;20,2,30;150,0;140,-35", "R_rollhold": 80.0,
+                    "rollhold_margin": 12.0}, {"turn_at": 3.0}),
+    "tight_no_extension": ({"waypoints": _WPS, "rollhold_extend": False}, {}),
+    "tight_signed": ({"waypoints": _WPS, "feasibility_sin": "signed", "R_min": 25.0,
+                      "airspeed": 9.0}, {}),
 }
+#: the issue-21 cases and the parameter value whose effect on the outputs each must show
+#: (the same drive with that value flies differently: the feature was exercised)
+EXERCISED = {"propagated_pass": {"reach_position": "fix"},
+             "propagated_pass_short": {"propagation_max": 2.0},
+             "disc_always": {"feasibility_target": "point"},
+             "tight_wide": {"rollhold_tight": False},
+             "tight_no_extension": {"rollhold_tight": False},
+             "tight_signed": {"rollhold_tight": False},
+             "paper_registration": {"feasibility_target": "disc"}}
 
 
 @pytest.mark.parametrize("case", sorted(FLIGHT_CASES))
@@ -176,6 +201,9 @@ def test_flight_extensions_equal_the_pythonfmu_supervisor_bit_for_bit(sup, built
     ref = _driven(built_fmus("WaypointSupervisor"), start, inputs)
     got = _driven(sup, start, inputs)
     tc.assert_rows_equal(ref, got, f"supervisor {case}")
+    if case in EXERCISED:  # the parameter this case is about matters on this drive
+        other = _driven(sup, {**start, **EXERCISED[case]}, inputs)
+        assert other != ref, f"{case}: {EXERCISED[case]} changes nothing here"
     names = [v for v, _ in _outputs()]
     col = {n: [r[names.index(n)] for r in ref] for n in names}
     events = col["n_reached"][-1] + col["n_missed"][-1] + col["n_infeasible"][-1]
@@ -250,7 +278,12 @@ _BAD_PARAMS = [{"r_t": 0.0}, {"R_min": -1.0}, {"phi_r": 0.0}, {"rho_switch": 3.5
                {"R_rollhold": -3.0, "rollhold_margin": -1.0},
                {"rho_hysteresis": -1.0, "chi_source": "x", "missed_margin": -1.0},
                {"missed_samples": 0, "reach_check": "x"}, {"h_ref_default": -5.0},
-               {"feasibility_sin": "Abs"}, {"feasibility_sin": "x", "on_missed": "x"}]
+               {"feasibility_sin": "Abs"}, {"feasibility_sin": "x", "on_missed": "x"},
+               {"reach_position": "Propagated"}, {"feasibility_target": "disk"},
+               {"propagation_max": -0.5},
+               {"reach_position": "x", "feasibility_target": "y", "reach_check": "z"},
+               {"propagation_max": -1.0, "rho_hysteresis": -1.0},
+               {"feasibility_target": "x", "missed_margin": -1.0}]
 
 
 def _python_error(start: dict) -> str | None:

@@ -78,6 +78,6 @@ def test_rectangle_all_waypoints_reached(gps_period, reach_check):
 
 def test_rectangle_infeasible_when_r_min_too_large():
     # With R_min = 100 m (an aircraft that cannot turn inside the rectangle) the corner
-    # waypoints fail eq. (rcons4) when |rho| drops to 20 deg, and are skipped.
-    state, _ = fly(load_params(R_min=100.0))
+    # waypoints fail eq. (rcons4) on the point when |rho| drops to 20 deg, and are skipped.
+    state, _ = fly(load_params(R_min=100.0, feasibility_target="point"))
     assert state.mission_complete and state.n_infeasible > 0

@@ -77,22 +77,33 @@ def test_hysteresis_leaves_igc_above_switch_plus_hysteresis_only():
 
 def test_feasibility_also_in_roll_hold_option():
     """A waypoint 30 m abeam (inside 2 R_min sin 90 deg = 35.9 m): feasibility='always'
-    calls it infeasible at once; the paper ('igc', the flight default) keeps it, in
-    roll-hold."""
+    with eq. (rcons4) on the point calls it infeasible at once; the paper ('igc', the
+    flight default) keeps it, in roll-hold. On the r_t disc (feasibility_target "disc",
+    the flight default) it is feasible: the R_min circle's centre is 30 - 17.9 = 12.1 m
+    from it, so the R_min turn passes 17.9 - 12.1 = 5.9 m < r_t from it."""
     u = SupervisorInputs(0.0, 0.0, 0.0)  # heading north, waypoint (0, 30): rho = 90 deg
-    p = flight(waypoints="0,30;200,0", chi_source="heading", feasibility="always")
+    p = flight(waypoints="0,30;200,0", chi_source="heading", feasibility="always",
+               feasibility_target="point")
     s = update(0.0, initial_state(p, u), u, p)
     assert s.n_infeasible == 1 and s.waypoint_index == 1 and s.statuses == (2, 0)
     q = replace(p, feasibility="igc")
     s = update(0.0, initial_state(q, u), u, q)
     assert s.n_infeasible == 0 and s.mode == Mode.ROLL_HOLD
+    d = replace(p, feasibility_target="disc")
+    s = update(0.0, initial_state(d, u), u, d)
+    assert s.n_infeasible == 0 and s.mode == Mode.ROLL_HOLD and s.tight
+    # 20 m abeam: the centre 2.1 m away, the whole 10 m disc inside the circle: infeasible
+    d2 = replace(d, waypoints="0,20;200,0")
+    s = update(0.0, initial_state(d2, u), u, d2)
+    assert s.n_infeasible == 1 and s.statuses == (2, 0)
 
 
 def test_roll_hold_extends_while_the_waypoint_is_inside_the_turn_circle():
     """rollhold_extend: the waypoint 30 m abeam is inside the 37 m roll-hold circle
     (r_a < 2 R_rollhold sin|rho|): wings level (phi_ref 0) until it is outside by the
-    margin, then the turn; the paper's roll-hold turns at once (and would orbit it)."""
-    p = flight(waypoints="0,30", chi_source="heading")
+    margin, then the turn; the paper's roll-hold turns at once (and would orbit it).
+    (rollhold_tight off: with it, test_roll_hold_banks_at_the_limit_inside_the_phi_r_circle.)"""
+    p = flight(waypoints="0,30", chi_source="heading", rollhold_tight=False)
     assert p.rollhold_extend
     assert p.R_rollhold == pytest.approx(8.0**2 / (9.80665 * math.tan(10 * DEG)))
     s = initial_state(p, SupervisorInputs(0.0, 0.0, 0.0))
@@ -115,14 +126,14 @@ def test_roll_hold_extends_while_the_waypoint_is_inside_the_turn_circle():
 
 def test_default_reach_order_never_infeasible_inside_r_t():
     """6.4 m from the waypoint at rho = 15 deg (2 R_min sin 15 deg = 9.3 m): reached with
-    'any' (the flight default), infeasible with the paper's order (issue 10: a single
-    waypoint was called infeasible 6.4 m from it)."""
+    'any' (the flight default), infeasible with the paper's order and eq. (rcons4) on the
+    point (issue 10: a single waypoint was called infeasible 6.4 m from it)."""
     u = SupervisorInputs(0.0, 0.0, 0.0)
     wp = f"{6.4 * math.cos(15 * DEG)},{6.4 * math.sin(15 * DEG)}"
     p = flight(waypoints=wp, chi_source="heading")
     s = update(0.0, initial_state(p, u), u, p)
     assert s.n_reached == 1 and s.n_infeasible == 0 and s.mission_complete
-    q = replace(p, reach_check="igc", feasibility="igc")
+    q = replace(p, reach_check="igc", feasibility="igc", feasibility_target="point")
     s = update(0.0, initial_state(q, u), u, q)
     assert s.n_reached == 0 and s.n_infeasible == 1
 

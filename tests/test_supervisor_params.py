@@ -74,8 +74,9 @@ def test_min_turn_radius_numbers():
 
 def test_load_params_default_file_matches_dataclass_defaults():
     """The data file is the dataclass defaults (the paper's Algorithm I) with the documented
-    extensions of issue 10 on top (README "Two configurations"): exactly these six fields
-    differ, with the values the README gives (feasibility_sin: issue 21)."""
+    extensions of issue 10 on top (README "Two configurations"): exactly these nine fields
+    differ, with the values the README gives (feasibility_sin, reach_position,
+    feasibility_target, rollhold_tight: issue 21)."""
     from dataclasses import replace
 
     from mavigc.components.supervisor.params import flight_extensions
@@ -84,10 +85,14 @@ def test_load_params_default_file_matches_dataclass_defaults():
     d = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
     ext = flight_extensions(p)
     assert set(ext) == {"reach_check", "chi_source", "rho_hysteresis", "missed_arming",
-                        "rollhold_extend", "feasibility_sin"}
+                        "rollhold_extend", "feasibility_sin", "reach_position",
+                        "feasibility_target", "rollhold_tight"}
     assert (ext["reach_check"], ext["chi_source"], ext["missed_arming"],
             ext["rollhold_extend"], ext["feasibility_sin"]) == ("any", "course", "closing",
                                                                 True, "abs")
+    assert (ext["reach_position"], ext["feasibility_target"], ext["rollhold_tight"]) == (
+        "propagated", "disc", True)
+    assert p.propagation_max == d.propagation_max == 2.0
     assert ext["rho_hysteresis"] == pytest.approx(np.deg2rad(5.0), rel=1e-15)
     assert p == replace(d, **ext)
     assert len(p.waypoints) == 7 and p.waypoints[0] == Waypoint(80.0, 0.0)

@@ -70,7 +70,7 @@ from enum import IntEnum
 from typing import Any, NamedTuple
 
 from mavigc.components.supervisor.interface import DECLARATION
-from mavigc.components.supervisor.params import SupervisorParams, Waypoint
+from mavigc.components.supervisor.params import G0, SupervisorParams, Waypoint
 
 __all__ = [
     "Event",
@@ -83,6 +83,9 @@ __all__ = [
     "leg_geometry",
     "initial_state",
     "is_feasible",
+    "feasibility_clearance",
+    "propagated_range",
+    "tight_bank",
     "output",
     "pn_acceleration",
     "update",
@@ -157,6 +160,11 @@ class SupervisorState:
     leg_north, leg_east: start of the current leg [m, NED]: the previous waypoint, for the
                       first one the position at the start (`initial_state` with inputs;
                       home without).
+    seen_north, seen_east, seen_time: the GPS position last seen and the sample time it
+                      was first seen [m, m, s] (NaN: none yet), the origin of the
+                      propagated position (reach_position "propagated").
+    tight:            roll-hold banks at the R_min limit (rollhold_tight), latched for the
+                      rest of the roll-hold episode on this waypoint.
     """
 
     waypoint_index: int = 0
@@ -181,6 +189,10 @@ class SupervisorState:
     extending: bool = False
     leg_north: float = 0.0
     leg_east: float = 0.0
+    seen_north: float = math.nan
+    seen_east: float = math.nan
+    seen_time: float = math.nan
+    tight: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "statuses", tuple(int(v) for v in self.statuses))
@@ -265,14 +277,50 @@ def pn_acceleration(rho: float, range_: float, airspeed: float, nav_constant: fl
     return nav_constant * airspeed**2 * math.sin(rho) / range_
 
 
-def is_feasible(range_: float, rho: float, R_min: float, signed: bool = False) -> bool:
+def is_feasible(range_: float, rho: float, R_min: float, signed: bool = False,
+                r_disc: float = 0.0) -> bool:
     """Turn-radius feasibility, eq. (rcons4): r_a > 2 R_min sin|rho| (signed: the paper's
     printed r_a > 2 R_min sin(rho), which every rho <= 0 passes).
 
-    Equivalent to "the N = 2 PN arc, radius r_a / (2 sin|rho|), is no tighter than R_min".
+    Equivalent to "the N = 2 PN arc, radius r_a / (2 sin|rho|), is no tighter than R_min",
+    and to "the waypoint lies outside the R_min turn circle on its side" (the circle
+    tangent to the velocity through the aircraft). With r_disc > 0 (feasibility_target
+    "disc", r_disc = r_t) the test is on the disc of radius r_disc around the waypoint:
+    infeasible only when the whole disc lies inside that circle, `feasibility_clearance`
+    <= 0.
     """
     s = math.sin(rho)
-    return range_ > 2.0 * R_min * (s if signed else abs(s))
+    if r_disc <= 0.0:
+        return range_ > 2.0 * R_min * (s if signed else abs(s))
+    return feasibility_clearance(range_, rho, R_min, signed, r_disc) > 0.0
+
+
+def feasibility_clearance(range_: float, rho: float, R_min: float, signed: bool = False,
+                          r_disc: float = 0.0) -> float:
+    """How far [m] the waypoint (r_disc = 0) or its disc of radius r_disc is from lying
+    inside the R_min turn circle on the waypoint's side; > 0: feasible.
+
+    r_disc = 0 (eq. rcons4): r_a - 2 R_min sin|rho|. r_disc > 0: |w - c| - (R_min -
+    r_disc), with |w - c|^2 = r_a^2 + R_min^2 - 2 r_a R_min sin|rho| (the distance of the
+    waypoint from the circle's centre c, R_min from the aircraft at right angles to the
+    velocity); +inf when R_min <= r_disc (no such disc fits inside the circle). signed:
+    sin(rho) for sin|rho|, as `is_feasible`.
+    """
+    s = math.sin(rho)
+    s = s if signed else abs(s)
+    if r_disc <= 0.0:
+        return range_ - 2.0 * R_min * s
+    if R_min <= r_disc:
+        return math.inf
+    gap2 = range_ * range_ + R_min * R_min - 2.0 * range_ * R_min * s
+    return math.sqrt(max(gap2, 0.0)) - (R_min - r_disc)
+
+
+def tight_bank(params: SupervisorParams) -> float:
+    """The roll-hold bank of rollhold_tight [rad]: the bank of the R_min turn at
+    `airspeed`, atan(Va^2 / (g R_min)) (the feasibility test's phi_max, 20 deg), at least
+    phi_r."""
+    return max(params.phi_r, math.atan(params.airspeed * params.airspeed / (G0 * params.R_min)))
 
 
 #: below this ground speed [m/s] the GPS course is not used (the crab is kept)
@@ -306,6 +354,32 @@ def _track_fix(s: dict[str, Any], u: SupervisorInputs, params: SupervisorParams)
         s["crab"] = wrap_pi(math.atan2(u.gps_v_east, u.gps_v_north) - u.psi)
 
 
+def _track_position(s: dict[str, Any], u: SupervisorInputs, t: float) -> None:
+    """A new GPS position (north or east changed): it and the sample time it was seen."""
+    if not (u.gps_north == s["seen_north"] and u.gps_east == s["seen_east"]):
+        s["seen_north"], s["seen_east"], s["seen_time"] = u.gps_north, u.gps_east, float(t)
+
+
+def propagated_range(seen_time: float, t: float, u: SupervisorInputs, waypoint: Waypoint,
+                     params: SupervisorParams) -> float:
+    """r_a [m] of the GPS fix propagated to time t [s] with its ground velocity, p = p_fix +
+    v_fix (t - t_fix) (t_fix: the sample it was first seen), once p has passed its closest
+    approach to the waypoint ((w - p) . v_fix <= 0); +inf while it is still closing, and
+    unless reach_position is "propagated", the velocity finite and the fix at most
+    propagation_max old. So `r < r_t` is the closest approach of the propagated track
+    within r_t: registered there, not at the edge of the disc, when the held fix (tested
+    as well) has not come inside first."""
+    age = t - seen_time
+    if (params.reach_position != "propagated" or not age <= params.propagation_max
+            or not (math.isfinite(u.gps_v_north) and math.isfinite(u.gps_v_east))):
+        return math.inf
+    dn = waypoint.north - (u.gps_north + u.gps_v_north * age)
+    de = waypoint.east - (u.gps_east + u.gps_v_east * age)
+    if dn * u.gps_v_north + de * u.gps_v_east > 0.0:
+        return math.inf  # still closing: the closest approach is ahead
+    return math.hypot(dn, de)
+
+
 def _geometry(state: SupervisorState, u: SupervisorInputs, params: SupervisorParams
               ) -> Geometry:
     return guidance_geometry(u.gps_north, u.gps_east, course_estimate(state, u, params),
@@ -335,7 +409,7 @@ def initial_state(params: SupervisorParams, u: SupervisorInputs | None = None
 def _advance(s: dict[str, Any], params: SupervisorParams) -> None:
     """STEP IV: switch to the next waypoint, reset the per-approach tracker (in place)."""
     s.update(range_prev=math.nan, range_min=math.inf, n_increase=0, armed=False,
-             range_max=-math.inf)
+             range_max=-math.inf, tight=False)
     if s["waypoint_index"] + 1 >= len(params.waypoints):
         s["mission_complete"] = True
         s["mode"] = int(Mode.ROLL_HOLD)  # wings level: phi_ref = 0 after completion
@@ -373,14 +447,21 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
     if len(s["statuses"]) != len(params.waypoints):
         s["statuses"] = (0,) * len(params.waypoints)
     _track_fix(s, u, params)
+    _track_position(s, u, t)
     chi = _chi(s["crab"], u, params)
     closing = params.missed_arming == "closing"
+    signed = params.feasibility_sin == "signed"
+    r_disc = params.r_t if params.feasibility_target == "disc" else 0.0
     for _ in range(len(params.waypoints) + 1):
         if s["mission_complete"]:
             break
-        geo = guidance_geometry(u.gps_north, u.gps_east, chi,
-                                params.waypoints[s["waypoint_index"]])
+        wp = params.waypoints[s["waypoint_index"]]
+        geo = guidance_geometry(u.gps_north, u.gps_east, chi, wp)
         r_a = geo.range
+        # the reach test: the held fix, or (reach_position "propagated") the fix
+        # propagated to t with its ground velocity
+        inside = r_a < params.r_t or propagated_range(s["seen_time"], t, u, wp,
+                                                      params) < params.r_t
         # Missed-waypoint tracker: r_a passed a minimum without the waypoint being
         # registered and keeps increasing (on GPS changes of r_a). Usually that minimum is
         # > r_t (a fly-by); with reach_check="igc" it can also be < r_t if the pass
@@ -404,11 +485,11 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
             if params.on_missed == "advance":
                 _advance(s, params)
                 continue
-        if params.reach_check == "any" and r_a < params.r_t:
+        if params.reach_check == "any" and inside:
             _event(s, Event.REACHED, t)
             _advance(s, params)
             continue
-        feasible = is_feasible(r_a, geo.rho, params.R_min, params.feasibility_sin == "signed")
+        feasible = is_feasible(r_a, geo.rho, params.R_min, signed, r_disc)
         if params.feasibility == "always" and not feasible:
             _event(s, Event.INFEASIBLE, t)
             _advance(s, params)
@@ -418,18 +499,28 @@ def update(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
                                          else params.rho_hysteresis)
         if abs(geo.rho) > threshold:
             s["mode"] = int(Mode.ROLL_HOLD)
-            if params.rollhold_extend:  # inside the turn circle: wings level (hysteresis)
+            if params.rollhold_tight and params.R_min < params.R_rollhold:
+                # inside the phi_r circle: bank at the R_min limit (latched); inside the
+                # R_min circle (the feasibility test's, sin|rho|): wings level (hysteresis)
+                if params.rollhold_extend:
+                    clear = feasibility_clearance(r_a, geo.rho, params.R_min, False, r_disc)
+                    s["extending"] = clear < (params.rollhold_margin if s["extending"]
+                                              else 0.0)
+                s["tight"] = not s["extending"] and (
+                    s["tight"] or r_a < 2.0 * params.R_rollhold * abs(math.sin(geo.rho)))
+            elif params.rollhold_extend:  # inside the turn circle: wings level (hysteresis)
                 edge = 2.0 * params.R_rollhold * abs(math.sin(geo.rho))
                 s["extending"] = r_a < edge + (params.rollhold_margin if s["extending"]
                                                else 0.0)
             break
         s["extending"] = False
+        s["tight"] = False
         if feasible:
             s["mode"] = int(Mode.IGC)
             if not closing:
                 s["armed"] = True
             # STEP III
-            if r_a < params.r_t:
+            if inside:
                 _event(s, Event.REACHED, t)
                 _advance(s, params)
                 continue
@@ -452,7 +543,7 @@ def output(t: float, state: SupervisorState, u: SupervisorInputs, params: Superv
     if state.mission_complete or state.mode == Mode.IGC or state.extending:
         phi_ref = 0.0
     else:
-        phi_ref = math.copysign(params.phi_r, geo.rho)
+        phi_ref = math.copysign(tight_bank(params) if state.tight else params.phi_r, geo.rho)
     h_ref = float(wp.altitude if math.isfinite(wp.altitude) else params.h_ref_default)
     cross, track = leg_geometry(u.gps_north, u.gps_east, chi, state.leg_north,
                                 state.leg_east, wp)

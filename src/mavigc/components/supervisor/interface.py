@@ -112,5 +112,17 @@ DECLARATION = Declaration(
         string("feasibility_sin", "parameter",
                "eq. (rcons4) with sin|rho| ('abs') or the paper's printed sin(rho) ('signed')",
                DEFAULTS.feasibility_sin),
+        string("reach_position", "parameter",
+               "reach test on the held GPS fix ('fix', paper) or also on the fix propagated "
+               "with its ground velocity ('propagated')", DEFAULTS.reach_position),
+        real("propagation_max", "parameter", "s",
+             "longest time after a fix that its propagated position is used",
+             DEFAULTS.propagation_max, min=0.0),
+        string("feasibility_target", "parameter",
+               "eq. (rcons4) on the waypoint ('point', paper) or on its r_t disc ('disc')",
+               DEFAULTS.feasibility_target),
+        boolean("rollhold_tight", "parameter",
+                "roll-hold banks at the R_min limit while the waypoint is inside the phi_r "
+                "circle", DEFAULTS.rollhold_tight),
     ),
 )

@@ -2,8 +2,8 @@
 choices generated from the Python.
 
 Generated (`WaypointSupervisor_gen.c`): the mode and event codes (supervisor.algorithm.Mode,
-Event), the choices of on_missed, reach_check, chi_source, feasibility, missed_arming and
-feasibility_sin
+Event), the choices of on_missed, reach_check, chi_source, feasibility, missed_arming,
+feasibility_sin, reach_position and feasibility_target
 (supervisor.params, with the tuple text its messages quote), MIN_COURSE_SPEED
 (supervisor.algorithm), pi and the sample clock's tolerance. The parameters are the FMU's
 own (waypoints, r_t, R_min, ...), parsed and checked in C as supervisor.params does, with
@@ -29,11 +29,13 @@ PARAMETERS = ("waypoints", "r_t", "R_min", "phi_r", "rho_switch", "sample_period
               "on_missed", "reach_check", "missed_samples", "missed_margin", "chi_source",
               "rho_hysteresis", "feasibility", "missed_arming", "h_ref_default",
               "rollhold_extend", "R_rollhold", "airspeed", "rollhold_margin",
-              "feasibility_sin")
+              "feasibility_sin", "reach_position", "propagation_max", "feasibility_target",
+              "rollhold_tight")
 STATE = ("waypoint_index", "mode", "mission_complete", "n_reached", "n_infeasible",
          "n_missed", "last_event", "last_event_time", "range_prev", "range_min",
          "n_increase", "armed", "range_max", "crab", "fix_north", "fix_east", "fix_v_north",
-         "fix_v_east", "statuses", "extending", "leg_north", "leg_east")
+         "fix_v_east", "statuses", "extending", "leg_north", "leg_east", "seen_north",
+         "seen_east", "seen_time", "tight")
 #: the string parameters' choices as the C has them: (C name, params constant, choices,
 #: the choice the C tests for by name)
 CHOICES = (("ON_MISSED", "ON_MISSED_CHOICES", ("continue", "advance"), "ADVANCE"),
@@ -41,11 +43,14 @@ CHOICES = (("ON_MISSED", "ON_MISSED_CHOICES", ("continue", "advance"), "ADVANCE"
            ("CHI_SOURCE", "CHI_SOURCE_CHOICES", ("course", "heading"), "COURSE"),
            ("FEASIBILITY", "FEASIBILITY_CHOICES", ("igc", "always"), "ALWAYS"),
            ("MISSED_ARMING", "MISSED_ARMING_CHOICES", ("igc", "closing"), "CLOSING"),
-           ("FEASIBILITY_SIN", "FEASIBILITY_SIN_CHOICES", ("signed", "abs"), "SIGNED"))
+           ("FEASIBILITY_SIN", "FEASIBILITY_SIN_CHOICES", ("signed", "abs"), "SIGNED"),
+           ("REACH_POSITION", "REACH_POSITION_CHOICES", ("fix", "propagated"), "PROPAGATED"),
+           ("FEASIBILITY_TARGET", "FEASIBILITY_TARGET_CHOICES", ("point", "disc"), "DISC"))
 #: the C macro of the tested choice of each
 _TESTED = {"ON_MISSED": "SUP_ON_MISSED_ADVANCE", "REACH_CHECK": "SUP_REACH_ANY",
            "CHI_SOURCE": "SUP_CHI_COURSE", "FEASIBILITY": "SUP_FEASIBILITY_ALWAYS",
-           "MISSED_ARMING": "SUP_ARMING_CLOSING", "FEASIBILITY_SIN": "SUP_FEASIBILITY_SIGNED"}
+           "MISSED_ARMING": "SUP_ARMING_CLOSING", "FEASIBILITY_SIN": "SUP_FEASIBILITY_SIGNED",
+           "REACH_POSITION": "SUP_REACH_PROPAGATED", "FEASIBILITY_TARGET": "SUP_FEASIBILITY_DISC"}
 
 
 def check_contract() -> None:
@@ -69,8 +74,10 @@ def check_contract() -> None:
         if getattr(sp, const, None) != choices:
             problems.append(f"supervisor.params.{const} = {getattr(sp, const, None)} (the C "
                             f"has {choices})")
-    if d.var("rollhold_extend").type != "Boolean" or d.var("missed_samples").type != "Integer":
-        problems.append("rollhold_extend must be a Boolean and missed_samples an Integer")
+    if (d.var("rollhold_extend").type != "Boolean" or d.var("rollhold_tight").type != "Boolean"
+            or d.var("missed_samples").type != "Integer"):
+        problems.append("rollhold_extend and rollhold_tight must be Booleans and "
+                        "missed_samples an Integer")
     if problems:
         raise NativeContractError("the WaypointSupervisor changed: " + "; ".join(problems)
                                   + f"; update src/mavigc/components/supervisor/c/{MODEL_C} "

@@ -41,6 +41,8 @@ __all__ = [
     "FEASIBILITY_CHOICES",
     "MISSED_ARMING_CHOICES",
     "FEASIBILITY_SIN_CHOICES",
+    "REACH_POSITION_CHOICES",
+    "FEASIBILITY_TARGET_CHOICES",
     "SupervisorParamError",
     "SupervisorParams",
     "Waypoint",
@@ -60,6 +62,8 @@ CHI_SOURCE_CHOICES = ("course", "heading")
 FEASIBILITY_CHOICES = ("igc", "always")
 MISSED_ARMING_CHOICES = ("igc", "closing")
 FEASIBILITY_SIN_CHOICES = ("signed", "abs")
+REACH_POSITION_CHOICES = ("fix", "propagated")
+FEASIBILITY_TARGET_CHOICES = ("point", "disc")
 
 DEFAULT_PARAM_FILE = "supervisor.toml"
 
@@ -233,6 +237,23 @@ class SupervisorParams:
                     `airspeed` (37 m at 8 m/s, 10 deg), so it follows phi_r.
     airspeed:       the airspeed the roll-hold turn radius refers to [m/s].
     rollhold_margin: hysteresis of the extension [m].
+    reach_position: "fix" (paper: r_a < r_t on the GPS fix as held between the 1 Hz fixes)
+                    or "propagated" (also at the closest approach of the fix propagated to
+                    the sample time with its ground velocity, p = p_fix + v_fix (t - t_fix):
+                    a pass within r_t registers whichever second the 1 Hz fixes fall on).
+    propagation_max: the propagated position is used up to this long after the fix was
+                    first seen [s] (a GPS outage guard: no dead reckoning beyond it).
+    feasibility_target: "point" (paper eq. (rcons4): the waypoint itself must lie outside
+                    the R_min turn circle on its side, r_a > 2 R_min sin|rho|) or "disc"
+                    (infeasible only when the whole r_t disc around the waypoint lies
+                    inside that circle, |w - c| < R_min - r_t: a disc the aircraft can
+                    enter without a loop is not skipped).
+    rollhold_tight: in roll-hold, bank at the limit the feasibility test assumes,
+                    atan(airspeed^2 / (g R_min)) (20 deg), instead of phi_r while the
+                    waypoint lies inside the phi_r turn circle but is feasible at R_min
+                    (latched for the rest of the roll-hold episode); the extension then
+                    flies wings level only while it is infeasible at R_min (False: phi_r;
+                    no effect unless R_min < R_rollhold).
 
     The field defaults are the paper's Algorithm I; the data file `data/supervisor.toml`
     (`load_params`, the FMU's parameter start values) turns on the documented extensions
@@ -259,6 +280,10 @@ class SupervisorParams:
     airspeed: float = PAPER_TRIM["airspeed"]
     rollhold_margin: float = 5.0
     feasibility_sin: str = "signed"
+    reach_position: str = "fix"
+    propagation_max: float = 2.0
+    feasibility_target: str = "point"
+    rollhold_tight: bool = False
 
     def __post_init__(self):
         if isinstance(self.waypoints, str):
@@ -278,7 +303,7 @@ class SupervisorParams:
                                            f"entry {position - 1}")
         for name in ("r_t", "R_min", "phi_r", "rho_switch", "missed_margin", "sample_period",
                      "rho_hysteresis", "h_ref_default", "R_rollhold", "rollhold_margin",
-                     "airspeed"):
+                     "airspeed", "propagation_max"):
             value = getattr(self, name)
             if not isinstance(value, int | float) or not math.isfinite(value):
                 raise SupervisorParamError(f"{name}: must be a finite number, got {value!r}")
@@ -297,13 +322,21 @@ class SupervisorParams:
         if not isinstance(self.rollhold_extend, bool):
             raise SupervisorParamError(f"rollhold_extend: must be true or false, got "
                                        f"{self.rollhold_extend!r}")
+        if not isinstance(self.rollhold_tight, bool):
+            raise SupervisorParamError(f"rollhold_tight: must be true or false, got "
+                                       f"{self.rollhold_tight!r}")
+        if self.propagation_max < 0.0:
+            raise SupervisorParamError(f"propagation_max: must be >= 0 s, got "
+                                       f"{self.propagation_max!r}")
         if not 0.0 <= self.rho_hysteresis < np.pi - self.rho_switch:
             raise SupervisorParamError(f"rho_hysteresis: must be in [0, pi - rho_switch) rad, "
                                        f"got {self.rho_hysteresis!r}")
         for name, choices in (("chi_source", CHI_SOURCE_CHOICES),
                               ("feasibility", FEASIBILITY_CHOICES),
                               ("missed_arming", MISSED_ARMING_CHOICES),
-                              ("feasibility_sin", FEASIBILITY_SIN_CHOICES)):
+                              ("feasibility_sin", FEASIBILITY_SIN_CHOICES),
+                              ("reach_position", REACH_POSITION_CHOICES),
+                              ("feasibility_target", FEASIBILITY_TARGET_CHOICES)):
             if getattr(self, name) not in choices:
                 raise SupervisorParamError(f"{name}: must be one of {choices}, got "
                                            f"{getattr(self, name)!r}")
@@ -336,11 +369,13 @@ class SupervisorParams:
 
 
 _TEXT_KEYS = ("waypoints", "on_missed", "reach_check", "chi_source", "feasibility",
-              "missed_arming", "feasibility_sin")
+              "missed_arming", "feasibility_sin", "reach_position", "feasibility_target")
+_FLAG_KEYS = ("rollhold_extend", "rollhold_tight")
 _FILE_KEYS = ("waypoints", "phi_max", "on_missed", "reach_check", "missed_samples",
               "missed_margin", "chi_source", "rho_hysteresis", "feasibility", "missed_arming",
-              "rollhold_extend", "rollhold_margin", "feasibility_sin")
-_SCHEMA = {k: Entry(text=k in _TEXT_KEYS, flag=k == "rollhold_extend") for k in _FILE_KEYS}
+              "rollhold_extend", "rollhold_margin", "feasibility_sin", "reach_position",
+              "propagation_max", "feasibility_target", "rollhold_tight")
+_SCHEMA = {k: Entry(text=k in _TEXT_KEYS, flag=k in _FLAG_KEYS) for k in _FILE_KEYS}
 
 
 def load_params(path: str | Path | None = None, **overrides: Any) -> SupervisorParams:

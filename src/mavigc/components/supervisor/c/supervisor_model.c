@@ -8,15 +8,18 @@
  *                            initial_state, update (STEP I-IV, reach first, feasibility
  *                            always, rho hysteresis, the missed-waypoint tracker armed on
  *                            closing or in IGC mode, the roll-hold extension, statuses per
- *                            waypoint, the leg start), leg_geometry, output (course, h_ref,
- *                            cross_track, track_angle_error)
+ *                            waypoint, the leg start, the propagated reach, the disc
+ *                            feasibility, the tight roll-hold bank), feasibility_clearance,
+ *                            propagated_range, tight_bank, leg_geometry, output (course,
+ *                            h_ref, cross_track, track_angle_error)
  *   supervisor/params.py     parse_waypoints ("n,e" or "n,e,h"), SupervisorParams' checks
  *   mavigc.fmi/component.py      SampleClock.ticks
  * Python's float() and math.hypot are reproduced (py_float, py_hypot: CPython's algorithms),
  * the rest are the C library's functions Python's math calls.
  * Generated (WaypointSupervisor_gen.c, supervisor.native): the event and mode codes, the
- * choices of on_missed / reach_check / chi_source / feasibility / missed_arming,
- * MIN_COURSE_SPEED, pi and the clock's tolerance.
+ * choices of on_missed / reach_check / chi_source / feasibility / missed_arming /
+ * feasibility_sin / reach_position / feasibility_target, MIN_COURSE_SPEED, pi and the
+ * clock's tolerance.
  */
 
 typedef struct {
@@ -29,15 +32,18 @@ typedef struct {
     SupWaypoint *wp;
     int32_t n_wp;
     double r_t, R_min, phi_r, rho_switch, missed_margin, sample_period, rho_hysteresis;
-    double h_ref_default, R_rollhold, rollhold_margin;
+    double h_ref_default, R_rollhold, rollhold_margin, airspeed, propagation_max;
     int32_t missed_samples, advance_on_missed, reach_any, chi_course, feasibility_always;
-    int32_t arming_closing, rollhold_extend, feasibility_signed;
+    int32_t arming_closing, rollhold_extend, feasibility_signed, reach_propagated;
+    int32_t feasibility_disc, rollhold_tight;
     /* state (supervisor.algorithm.SupervisorState) */
     int32_t waypoint_index, mode, mission_complete, n_reached, n_infeasible, n_missed;
     int32_t last_event, n_increase, armed, extending;
     double last_event_time, range_prev, range_min, range_max, crab;
     double fix_north, fix_east, fix_v_north, fix_v_east;
     double leg_north, leg_east; /* start of the current leg [m] */
+    double seen_north, seen_east, seen_time; /* the GPS position last seen, when [m, m, s] */
+    int32_t tight; /* roll-hold banks at the R_min limit (latched) */
     int32_t *statuses; /* n_wp: 0 pending, then the Event of the waypoint */
 } SupData;
 
@@ -268,12 +274,12 @@ static int model_configure(MavInstance *m) {
     struct {
         const char *name;
         double value;
-    } reals[11];
+    } reals[12];
     struct {
         const char *name, *value;
         const char *const *choices;
         const char *choices_repr;
-    } strings[6];
+    } strings[8];
     memset(&c, 0, sizeof c);
     if (sup_parse_waypoints(m, V_waypoints, &c.wp, &c.n_wp) != 0) return -1;
 #define SUP_FAIL(...)                                            \
@@ -292,7 +298,8 @@ static int model_configure(MavInstance *m) {
     reals[8].name = "R_rollhold"; reals[8].value = V_R_rollhold;
     reals[9].name = "rollhold_margin"; reals[9].value = V_rollhold_margin;
     reals[10].name = "airspeed"; reals[10].value = V_airspeed;
-    for (k = 0; k < 11; ++k)
+    reals[11].name = "propagation_max"; reals[11].value = V_propagation_max;
+    for (k = 0; k < 12; ++k)
         if (!isfinite(reals[k].value))
             SUP_FAIL("%s: must be a finite number, got %s", reals[k].name,
                      mav_repr(reals[k].value, b));
@@ -307,6 +314,8 @@ static int model_configure(MavInstance *m) {
                  "%s, %s, %s", mav_repr(V_R_rollhold, b), mav_repr(V_rollhold_margin, b2),
                  mav_repr(V_airspeed, b3));
     }
+    if (V_propagation_max < 0.0)
+        SUP_FAIL("propagation_max: must be >= 0 s, got %s", mav_repr(V_propagation_max, b));
     if (!(0.0 <= V_rho_hysteresis && V_rho_hysteresis < SUP_PI - V_rho_switch))
         SUP_FAIL("rho_hysteresis: must be in [0, pi - rho_switch) rad, got %s",
                  mav_repr(V_rho_hysteresis, b));
@@ -319,11 +328,17 @@ static int model_configure(MavInstance *m) {
     strings[3].name = "feasibility_sin"; strings[3].value = V_feasibility_sin;
     strings[3].choices = SUP_FEASIBILITY_SIN;
     strings[3].choices_repr = SUP_FEASIBILITY_SIN_REPR;
-    strings[4].name = "on_missed"; strings[4].value = V_on_missed;
-    strings[4].choices = SUP_ON_MISSED; strings[4].choices_repr = SUP_ON_MISSED_REPR;
-    strings[5].name = "reach_check"; strings[5].value = V_reach_check;
-    strings[5].choices = SUP_REACH_CHECK; strings[5].choices_repr = SUP_REACH_CHECK_REPR;
-    for (k = 0; k < 4; ++k)
+    strings[4].name = "reach_position"; strings[4].value = V_reach_position;
+    strings[4].choices = SUP_REACH_POSITION;
+    strings[4].choices_repr = SUP_REACH_POSITION_REPR;
+    strings[5].name = "feasibility_target"; strings[5].value = V_feasibility_target;
+    strings[5].choices = SUP_FEASIBILITY_TARGET;
+    strings[5].choices_repr = SUP_FEASIBILITY_TARGET_REPR;
+    strings[6].name = "on_missed"; strings[6].value = V_on_missed;
+    strings[6].choices = SUP_ON_MISSED; strings[6].choices_repr = SUP_ON_MISSED_REPR;
+    strings[7].name = "reach_check"; strings[7].value = V_reach_check;
+    strings[7].choices = SUP_REACH_CHECK; strings[7].choices_repr = SUP_REACH_CHECK_REPR;
+    for (k = 0; k < 6; ++k)
         if (sup_choice(strings[k].value, strings[k].choices, 2) < 0) {
             sup_str_repr(strings[k].value, strlen(strings[k].value), rep, sizeof rep);
             SUP_FAIL("%s: must be one of %s, got %s", strings[k].name, strings[k].choices_repr,
@@ -333,7 +348,7 @@ static int model_configure(MavInstance *m) {
         SUP_FAIL("missed_margin: must be >= 0, got %s", mav_repr(V_missed_margin, b));
     if (V_missed_samples < 1)
         SUP_FAIL("missed_samples: must be an integer >= 1, got %d", (int)V_missed_samples);
-    for (k = 4; k < 6; ++k)
+    for (k = 6; k < 8; ++k)
         if (sup_choice(strings[k].value, strings[k].choices, 2) < 0) {
             sup_str_repr(strings[k].value, strlen(strings[k].value), rep, sizeof rep);
             SUP_FAIL("%s: must be one of %s, got %s", strings[k].name, strings[k].choices_repr,
@@ -357,6 +372,8 @@ static int model_configure(MavInstance *m) {
     c.R_rollhold = (V_R_rollhold == 0.0 && 0.0 < V_phi_r && V_phi_r < SUP_PI / 2)
                        ? V_airspeed * V_airspeed / (SUP_G0 * tan(V_phi_r)) : V_R_rollhold;
     c.rollhold_margin = V_rollhold_margin;
+    c.airspeed = V_airspeed;
+    c.propagation_max = V_propagation_max;
     c.missed_samples = V_missed_samples;
     c.advance_on_missed = strcmp(V_on_missed, SUP_ON_MISSED_ADVANCE) == 0;
     c.reach_any = strcmp(V_reach_check, SUP_REACH_ANY) == 0;
@@ -365,6 +382,9 @@ static int model_configure(MavInstance *m) {
     c.arming_closing = strcmp(V_missed_arming, SUP_ARMING_CLOSING) == 0;
     c.rollhold_extend = V_rollhold_extend != MAV_FALSE;
     c.feasibility_signed = strcmp(V_feasibility_sin, SUP_FEASIBILITY_SIGNED) == 0;
+    c.reach_propagated = strcmp(V_reach_position, SUP_REACH_PROPAGATED) == 0;
+    c.feasibility_disc = strcmp(V_feasibility_target, SUP_FEASIBILITY_DISC) == 0;
+    c.rollhold_tight = V_rollhold_tight != MAV_FALSE;
     free(d->wp);
     free(d->statuses);
     *d = c; /* the state is set by model_initial */
@@ -435,6 +455,47 @@ static void sup_track_fix(MavInstance *m) {
         d->crab = sup_wrap_pi(atan2(V_gps_v_east, V_gps_v_north) - V_psi);
 }
 
+/* algorithm._track_position: a new GPS position and the sample time it was seen */
+static void sup_track_position(MavInstance *m, double t) {
+    SupData *d = SD(m);
+    if (!(V_gps_north == d->seen_north && V_gps_east == d->seen_east)) {
+        d->seen_north = V_gps_north;
+        d->seen_east = V_gps_east;
+        d->seen_time = t;
+    }
+}
+
+/* algorithm.propagated_range: r_a of the fix propagated to t with its ground velocity,
+ * once past its closest approach; +inf while closing, or unused, or too old */
+static double sup_propagated_range(const MavInstance *m, double t, SupWaypoint wp) {
+    const SupData *d = SD(m);
+    const double age = t - d->seen_time;
+    double dn, de;
+    if (!d->reach_propagated || !(age <= d->propagation_max) ||
+        !(isfinite(V_gps_v_north) && isfinite(V_gps_v_east)))
+        return INFINITY;
+    dn = wp.north - (V_gps_north + V_gps_v_north * age);
+    de = wp.east - (V_gps_east + V_gps_v_east * age);
+    if (dn * V_gps_v_north + de * V_gps_v_east > 0.0) return INFINITY; /* still closing */
+    return py_hypot(dn, de);
+}
+
+/* algorithm.feasibility_clearance: > 0 feasible (r_disc 0: eq. rcons4 on the point) */
+static double sup_clearance(double range, double rho, double R_min, int signed_, double r_disc) {
+    double s = sin(rho), gap2;
+    s = signed_ ? s : fabs(s);
+    if (r_disc <= 0.0) return range - 2.0 * R_min * s;
+    if (R_min <= r_disc) return INFINITY;
+    gap2 = range * range + R_min * R_min - 2.0 * range * R_min * s;
+    return sqrt(gap2 < 0.0 ? 0.0 : gap2) - (R_min - r_disc);
+}
+
+/* algorithm.tight_bank: atan(airspeed^2 / (g R_min)), at least phi_r */
+static double sup_tight_bank(const SupData *d) {
+    const double bank = atan(d->airspeed * d->airspeed / (SUP_G0 * d->R_min));
+    return bank > d->phi_r ? bank : d->phi_r;
+}
+
 /* algorithm.initial_state(params, u) */
 static void model_initial(MavInstance *m, double t0) {
     SupData *d = SD(m);
@@ -451,6 +512,8 @@ static void model_initial(MavInstance *m, double t0) {
     d->crab = 0.0;
     d->fix_north = d->fix_east = d->fix_v_north = d->fix_v_east = NAN;
     if (d->n_wp > 0) memset(d->statuses, 0, (size_t)d->n_wp * sizeof *d->statuses);
+    d->seen_north = d->seen_east = d->seen_time = NAN;
+    d->tight = 0;
     d->leg_north = V_gps_north; /* the first leg starts where the mission does */
     d->leg_east = V_gps_east;
     sup_track_fix(m);
@@ -470,7 +533,7 @@ static void model_output(MavInstance *m, double t) {
     V_range = g.range;
     V_mode = d->mode;
     V_phi_ref = (d->mission_complete || d->mode == SUP_MODE_IGC || d->extending)
-                    ? 0.0 : copysign(d->phi_r, g.rho);
+                    ? 0.0 : copysign(d->tight ? sup_tight_bank(d) : d->phi_r, g.rho);
     V_waypoint_index = d->waypoint_index;
     V_mission_complete = d->mission_complete ? MAV_TRUE : MAV_FALSE;
     V_n_reached = d->n_reached;
@@ -506,6 +569,7 @@ static void sup_advance(SupData *d) {
     d->n_increase = 0;
     d->armed = 0;
     d->range_max = -INFINITY;
+    d->tight = 0;
     if (d->waypoint_index + 1 >= d->n_wp) {
         d->mission_complete = 1;
         d->mode = SUP_MODE_ROLL_HOLD; /* wings level: phi_ref = 0 after completion */
@@ -519,18 +583,24 @@ static void sup_advance(SupData *d) {
 /* algorithm.update: one sample at time t */
 static void sup_update(MavInstance *m, double t) {
     SupData *d = SD(m);
-    double chi;
+    double chi, r_disc;
     int32_t k;
     if (d->mission_complete) return;
     sup_track_fix(m);
+    sup_track_position(m, t);
     chi = sup_course(m); /* after the fix: its crab */
+    r_disc = d->feasibility_disc ? d->r_t : 0.0;
     for (k = 0; k < d->n_wp + 1; ++k) {
         SupGeometry g;
+        SupWaypoint wp;
         double r_a, threshold;
-        int feasible;
+        int feasible, inside;
         if (d->mission_complete) break;
-        g = sup_geometry(V_gps_north, V_gps_east, chi, d->wp[d->waypoint_index]);
+        wp = d->wp[d->waypoint_index];
+        g = sup_geometry(V_gps_north, V_gps_east, chi, wp);
         r_a = g.range;
+        /* the reach test: the held fix, or the propagated fix's closest approach */
+        inside = r_a < d->r_t || sup_propagated_range(m, t, wp) < d->r_t;
         /* the missed-waypoint tracker */
         if (r_a < d->range_min) {
             d->range_min = r_a;
@@ -555,14 +625,18 @@ static void sup_update(MavInstance *m, double t) {
                 continue;
             }
         }
-        if (d->reach_any && r_a < d->r_t) {
+        if (d->reach_any && inside) {
             sup_event(m, SUP_EVENT_REACHED, t);
             sup_advance(d);
             continue;
         }
         { /* algorithm.is_feasible (feasibility_sin "signed": the paper's sin(rho)) */
             const double s = sin(g.rho);
-            feasible = r_a > 2.0 * d->R_min * (d->feasibility_signed ? s : fabs(s));
+            if (r_disc <= 0.0)
+                feasible = r_a > 2.0 * d->R_min * (d->feasibility_signed ? s : fabs(s));
+            else
+                feasible = sup_clearance(r_a, g.rho, d->R_min, d->feasibility_signed,
+                                         r_disc) > 0.0;
         }
         if (d->feasibility_always && !feasible) {
             sup_event(m, SUP_EVENT_INFEASIBLE, t);
@@ -573,18 +647,27 @@ static void sup_update(MavInstance *m, double t) {
         threshold = d->rho_switch + (d->mode == SUP_MODE_ROLL_HOLD ? 0.0 : d->rho_hysteresis);
         if (fabs(g.rho) > threshold) {
             d->mode = SUP_MODE_ROLL_HOLD;
-            if (d->rollhold_extend) { /* inside the turn circle: wings level */
+            if (d->rollhold_tight && d->R_min < d->R_rollhold) {
+                /* inside the phi_r circle: the R_min limit (latched) */
+                if (d->rollhold_extend) {
+                    const double clear = sup_clearance(r_a, g.rho, d->R_min, 0, r_disc);
+                    d->extending = clear < (d->extending ? d->rollhold_margin : 0.0);
+                }
+                d->tight = !d->extending &&
+                           (d->tight || r_a < 2.0 * d->R_rollhold * fabs(sin(g.rho)));
+            } else if (d->rollhold_extend) { /* inside the turn circle: wings level */
                 double edge = 2.0 * d->R_rollhold * fabs(sin(g.rho));
                 d->extending = r_a < edge + (d->extending ? d->rollhold_margin : 0.0);
             }
             break;
         }
         d->extending = 0;
+        d->tight = 0;
         if (feasible) {
             d->mode = SUP_MODE_IGC;
             if (!d->arming_closing) d->armed = 1;
             /* STEP III */
-            if (r_a < d->r_t) {
+            if (inside) {
                 sup_event(m, SUP_EVENT_REACHED, t);
                 sup_advance(d);
                 continue;
