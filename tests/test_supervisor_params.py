@@ -6,6 +6,7 @@ the paper's Va = 8 m/s (Table I).
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -168,3 +169,23 @@ def test_waypoint_altitude_is_optional_and_round_trips():
     assert math.isnan(wps[0].altitude) and wps[1].altitude == 40.0
     assert parse_waypoints(format_waypoints(wps)) == wps
     assert format_waypoints(wps) == "80.0,0.0;80.0,100.0,40.0;-20.0,100.0"
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "scenarios"
+                                         / "paper").glob("pure_*.toml")),
+                         ids=lambda p: p.stem)
+def test_the_pure_scenarios_switch_every_supervisor_extension_back(path):
+    """docs/reproduction.md: scenarios/paper/pure_*.toml fly Algorithm I as printed, every
+    extension of the data file set back to the paper's value (the dataclass default) in
+    the scenario itself; the *_reach_first / *_paper_gains variants differ in reach_check
+    alone. A new extension the pure files do not name fails here."""
+    import tomllib
+
+    from mavigc.components.supervisor.params import flight_extensions
+
+    paper = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
+    settings = tomllib.loads(path.read_text())["supervisor"]["parameters"]
+    expected = {name: getattr(paper, name) for name in flight_extensions(load_params())}
+    if path.stem not in ("pure_straight", "pure_rectangle"):
+        expected["reach_check"] = "any"
+    assert {k: settings.get(k) for k in expected} == expected
