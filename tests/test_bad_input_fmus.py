@@ -32,6 +32,7 @@ from badinput import (
 
 pytestmark = pytest.mark.integration
 
+
 def _slave(fmu: Path) -> str:
     with zipfile.ZipFile(fmu) as zf:
         return zf.read("resources/slavemodule.txt").decode().strip()

@@ -121,15 +121,15 @@ def test_a_sensor_seed_is_flown_whole_with_l1():
 @pytest.mark.slow
 @pytest.mark.parametrize("guidance", ["pn", "l1"])
 def test_every_scenario_completes_under_both_schemes(guidance):
-    """Issue 19's acceptance: every scenario file, Gauss-Seidel and Jacobi (32 flights per
-    guidance)."""
+    """Issue 19's acceptance: every scenario file (the 18 of the robustness matrix),
+    Gauss-Seidel and Jacobi (36 flights per guidance)."""
     failed = []
     for path in scenario_paths():
         for scheme in SCHEMES:
             _, s, _ = fly(path, scheme, guidance)
             if s["status"] != "complete":
                 failed.append(f"{path.stem}/{scheme}: {s['reason']}")
-    assert len(scenario_paths()) == 16 and not failed, failed
+    assert len(scenario_paths()) == 18 and not failed, failed
 
 
 @pytest.mark.integration

@@ -39,6 +39,7 @@ def slow(f):
     return pytest.mark.slow(pytest.mark.skipif(
         not os.environ.get("MAV_IGC_SLOW"), reason="long statistics run; MAV_IGC_SLOW=1")(f))
 
+
 KT = 1852.0 / 3600.0
 LIGHT = {"w20": W20_PRESETS["light"], "altitude": 20.0, "airspeed": 8.0}
 

@@ -17,7 +17,6 @@ from mavigc.mission.cli import main
 pytestmark = pytest.mark.integration
 
 
-
 @pytest.fixture(scope="module")
 def standins(toy_fmu):
     return {n: toy_fmu(f"standin_{n}") for n in ("plant", "igc", "supervisor")}

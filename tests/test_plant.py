@@ -179,6 +179,7 @@ def test_fixed_step_integration_matches_solve_ivp(straight):
                                                            straight.rudder + 0.05, 0.25)
     ref = solve_ivp(lambda t, x: derivatives(t, x, u, P), (0, 2.0), x0, method="DOP853",
                     rtol=1e-11, atol=1e-11)
+
     def run(h):
         x = x0.tolist()
         for _ in range(100):

@@ -218,8 +218,6 @@ def test_no_compiler_is_a_clear_error(tmp_path):
         kernel.compile_kernel(tmp_path / "out", cc=str(tmp_path / "no-such-cc"))
 
 
-
-
 # ----------------------------------------------------------------- the translator
 def _translate(src: str, fields=()) -> str:
     """C text of the function f of a small module `src` (globals: sqrt, TWO = 2.0)."""

@@ -147,7 +147,6 @@ def test_bad_parameters_name_the_parameter(given, match):
         STEPPER.configure(STEPPER.parameter_values(given))
 
 
-
 def test_noise_streams_never_move():
     """A seed keeps its errors when a channel is added: p .. h draw the streams they drew
     before the airspeed channel (2i, 2i+1), the GPS 14 .. 19, the airspeed 20 and 21; no

@@ -76,6 +76,7 @@ def within(module: str, packages: Iterable[str]) -> bool:
 def _tops(packages: Iterable[str]) -> set[str]:
     return {p.split(".")[0] for p in packages}
 
+
 # Calls that look a package up by name: a literal project name there escapes vendoring.
 _NAME_LOOKUPS = {"files", "import_module", "__import__", "find_spec", "as_file"}
 

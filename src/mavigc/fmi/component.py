@@ -40,7 +40,7 @@ from mavigc.fmi.errors import FmuDefinitionError, InputError
 
 __all__ = ["CAUSALITIES", "TYPES", "Var", "Declaration", "Stepper", "SampleClock", "real",
            "integer", "boolean", "string", "ParameterError", "check_finite_inputs", "held_output",
-           "FileCache"]
+           "FileCache", "flat_state"]
 
 CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
 TYPES = ("Real", "Integer", "Boolean", "String")
@@ -293,6 +293,22 @@ def _default_save(x: Any) -> Any:
 
 def _default_restore(data: Any, params: Any) -> Any:
     return data
+
+
+def flat_state(n: int, what: str) -> tuple[Callable[[tuple], list[float]],
+                                            Callable[[list, Any], tuple]]:
+    """`Stepper.save` / `restore` for a state that is a flat tuple of `n` floats (an FMU
+    state serialised as its values); restore refuses another length, naming `what`."""
+    def save(x: tuple) -> list[float]:
+        return list(x)
+
+    def restore(data: list, params: Any) -> tuple:
+        x = tuple(float(v) for v in data)
+        if len(x) != n:
+            raise ParameterError(f"{what} state: {n} values expected, got {len(x)}")
+        return x
+
+    return save, restore
 
 
 @dataclass(frozen=True)

@@ -12,11 +12,13 @@ perturbed. A pair that fails is never written; the next search candidate is trie
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from mavigc.components.plant.paper import DESIGN_POINT
@@ -183,12 +185,12 @@ def _report_check(stored, docs, volatile, compare) -> int:
 
 def _run_design(args) -> int:
     from mavigc.components.igc import designer  # heavy: scipy.optimize, cvxpy (lazily in synthesis)
-    from mavigc.components.igc.gains import GainFileError, load_gain_file, save_gain_file
+    from mavigc.components.igc.gains import save_gain_file
     from mavigc.components.igc.synthesis import DesignError
     from mavigc.components.plant.trim import TrimError
     from mavigc.fmi.paths import check_file_out
     from mavigc.mission.progress import Console
-    from mavigc.mission.robustness import screen, screen_cases
+    from mavigc.mission.robustness import screen_cases
 
     if args.nav_constant < 2:
         raise InputError(f"--nav-constant must be >= 2 (PPN), got {args.nav_constant}")
@@ -253,24 +255,13 @@ def _run_design(args) -> int:
             break
         previous = pair
         fails = designer.linear_acceptance(doc) + designer.linear_acceptance(rdoc)
-        with tempfile.TemporaryDirectory() as tmp:
-            gi, gr = Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json"
-            save_gain_file(gi, doc)
-            save_gain_file(gr, rdoc)
-            try:
-                load_gain_file(gi, "igc")
-                load_gain_file(gr, "rollhold")
-            except GainFileError as exc:
-                fails.append(f"gain-file check: {str(exc).split(': ', 1)[-1]}")
+        with _pair_files(doc, rdoc) as (gi, gr, load_error):
+            if load_error:
+                fails.append(f"gain-file check: {load_error}")
             sc = {"passed": False, "flights": 0, "failures": []}
             if not fails:
-                with ui.stage(f"candidate {attempt}: mission screen", n_screen,
-                              "flight") as st:
-                    sc = screen(gi, gr, quick=args.quick, param_file=args.params or "",
-                                chi_source=args.chi_source,
-                                progress=lambda done, total, flight, st=st: st.advance())
-                    st.finish(f"{sc['flights'] - len(sc['failures'])} of {sc['flights']} "
-                              "complete")
+                sc = _screen(ui, f"candidate {attempt}: mission screen", n_screen, gi, gr,
+                             args)
                 fails += sc["failures"]
             if not fails:
                 from mavigc.mission.designenv import provenance
@@ -294,6 +285,37 @@ def _run_design(args) -> int:
     print(f"mav-igc design: failed (seed {args.seed}): {' | '.join(reasons)}; nothing "
           f"written to {out}; try another --seed", file=sys.stderr)
     return 1
+
+
+@contextlib.contextmanager
+def _pair_files(doc: dict, rdoc: dict) -> Iterator[tuple[Path, Path, str | None]]:
+    """The gain pair written to a temporary folder and loaded back as the controller FMU
+    loads it: yields (IGC file, roll-hold file, why it does not load or None)."""
+    from mavigc.components.igc.gains import GainFileError, load_gain_file, save_gain_file
+
+    with tempfile.TemporaryDirectory() as tmp:
+        gi, gr = Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json"
+        save_gain_file(gi, doc)
+        save_gain_file(gr, rdoc)
+        try:
+            load_gain_file(gi, "igc")
+            load_gain_file(gr, "rollhold")
+            error = None
+        except GainFileError as exc:
+            error = str(exc).split(": ", 1)[-1]
+        yield gi, gr, error
+
+
+def _screen(ui, label: str, n_screen: int, gi: Path, gr: Path, args) -> dict:
+    """The screening missions on the pair, as one progress stage."""
+    from mavigc.mission.robustness import screen
+
+    with ui.stage(label, n_screen, "flight") as st:
+        sc = screen(gi, gr, quick=args.quick, param_file=args.params or "",
+                    chi_source=args.chi_source,
+                    progress=lambda done, total, flight, st=st: st.advance())
+        st.finish(f"{sc['flights'] - len(sc['failures'])} of {sc['flights']} complete")
+    return sc
 
 
 def _mode(m: dict) -> str:
@@ -347,11 +369,11 @@ def _run_paper(args, params, out: Path, rh_out: Path, point) -> int:
     from dataclasses import replace
 
     from mavigc.components.igc import designer, paperdesign
-    from mavigc.components.igc.gains import GainFileError, load_gain_file, save_gain_file
+    from mavigc.components.igc.gains import save_gain_file
     from mavigc.components.igc.synthesis import DesignError
     from mavigc.mission.designenv import provenance
     from mavigc.mission.progress import Console
-    from mavigc.mission.robustness import screen, screen_cases
+    from mavigc.mission.robustness import screen_cases
 
     if args.outputs == "va":
         raise InputError(f"--method {args.method} designs on the paper's seven outputs: "
@@ -379,22 +401,12 @@ def _run_paper(args, params, out: Path, rh_out: Path, point) -> int:
               f"nothing written to {out}", file=sys.stderr)
         return 1
     linear = designer.linear_acceptance(doc) + designer.linear_acceptance(rdoc)
-    with tempfile.TemporaryDirectory() as tmp:
-        gi, gr = Path(tmp) / "igc_gain.json", Path(tmp) / "rollhold_gain.json"
-        save_gain_file(gi, doc)
-        save_gain_file(gr, rdoc)
-        try:
-            load_gain_file(gi, "igc")
-            load_gain_file(gr, "rollhold")
-        except GainFileError as exc:
+    with _pair_files(doc, rdoc) as (gi, gr, load_error):
+        if load_error:
             print(f"mav-igc design --method {args.method}: the pair does not load: "
-                  f"{str(exc).split(': ', 1)[-1]}; nothing written", file=sys.stderr)
+                  f"{load_error}; nothing written", file=sys.stderr)
             return 1
-        with ui.stage("mission screen", n_screen, "flight") as st:
-            sc = screen(gi, gr, quick=args.quick, param_file=args.params or "",
-                        chi_source=args.chi_source,
-                        progress=lambda done, total, flight, st=st: st.advance())
-            st.finish(f"{sc['flights'] - len(sc['failures'])} of {sc['flights']} complete")
+        sc = _screen(ui, "mission screen", n_screen, gi, gr, args)
     prov = provenance(args, (args.params,) if args.params else ())
     for d in (doc, rdoc):
         d["acceptance"] = {"gated": False, "linear": linear or "passed",

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from mavigc.fmi.errors import OutputPathError
 
-__all__ = ["OutputBusyError", "hold", "lock_path"]
+__all__ = ["OutputBusyError", "hold", "lock_path", "remove_empty"]
 
 
 class OutputBusyError(OutputPathError):
@@ -62,7 +62,7 @@ def hold(path: Path | str, option: str = "--out", what: str | None = None) -> It
         lock.parent.mkdir(parents=True, exist_ok=True)
         fd = _acquire(lock, path, option)
     except BaseException:
-        _remove_empty(made)
+        remove_empty(made)
         raise
     try:
         me = what or " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])[:150]
@@ -76,7 +76,7 @@ def hold(path: Path | str, option: str = "--out", what: str | None = None) -> It
         with contextlib.suppress(OSError):
             os.unlink(lock)  # while still held: nobody takes a lock we are removing
         os.close(fd)
-        _remove_empty(made)
+        remove_empty(made)
 
 
 def _acquire(lock: Path, path: Path, option: str) -> int:
@@ -111,7 +111,8 @@ def _acquire(lock: Path, path: Path, option: str) -> int:
                           "mav-igc starting and stopping on it?")
 
 
-def _remove_empty(folders: list[Path]) -> None:
+def remove_empty(folders: list[Path]) -> None:
+    """Remove the folders a failed write created (deepest first), if still empty."""
     for p in reversed(folders):
         try:
             p.rmdir()

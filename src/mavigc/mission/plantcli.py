@@ -16,6 +16,7 @@ _PAPER_TRIM_SOURCE = ("table 'Initial conditions used for the non-linear simulat
 
 __all__ = ["add_arguments_trim", "run_trim", "add_arguments_modes", "run_modes"]
 
+
 def _condition_args(p: argparse.ArgumentParser, turn_default: float, climb_default: float):
     p.add_argument("--airspeed", type=finite_arg("--airspeed"), default=DESIGN_POINT[0],
                    metavar="V",

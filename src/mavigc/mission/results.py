@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from mavigc.cosim.result import RunResult, short_reason
+from mavigc.mission.outlock import remove_empty
 
 __all__ = ["waypoint_statuses", "metrics", "mission_status", "summarize", "write_csv",
            "write_results", "ResultWriter", "check_out_dir", "summary_md", "waypoint_count",
@@ -410,7 +411,7 @@ class ResultWriter:
             self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out_dir.name}.tmp-",
                                              dir=self.out_dir.parent))
         except BaseException:
-            _remove_empty(self._made)
+            remove_empty(self._made)
             raise
         os.chmod(self.tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; results are shared
         self.spool = str(self.tmp / ".rows.f64")
@@ -489,7 +490,7 @@ class ResultWriter:
 
     def abort(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)
-        _remove_empty(self._made)
+        remove_empty(self._made)
 
 
 class _Writing:
@@ -528,10 +529,3 @@ def write_results(out_dir: Path, result: RunResult, summary: dict[str, Any],
     return writer.out_dir
 
 
-def _remove_empty(folders: list[Path]) -> None:
-    """Remove the folders a failed write created (deepest first), if still empty."""
-    for p in reversed(folders):
-        try:
-            p.rmdir()
-        except OSError:
-            pass

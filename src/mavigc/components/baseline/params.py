@@ -36,6 +36,7 @@ GUIDANCE_CHOICES = ("pn", "l1")
 PARAM_FILE = "baseline.toml"
 DESIGN_FILE = "baseline_design.toml"
 
+
 class BaselineParamError(InputError):
     """A baseline parameter (file key or FMU parameter) is unknown, missing or invalid."""
 

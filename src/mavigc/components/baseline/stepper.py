@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 from mavigc.components.baseline.interface import DECLARATION, SAMPLE_PERIOD
 from mavigc.components.baseline.law import N_STATE, Law, initial, make_law, output, step
 from mavigc.components.baseline.params import GUIDANCE_CHOICES, BaselineParamError, load_params
-from mavigc.fmi.component import FileCache, ParameterError, SampleClock, Stepper
+from mavigc.fmi.component import FileCache, SampleClock, Stepper, flat_state
 
 __all__ = ["Config", "STEPPER", "configure"]
 
@@ -65,15 +65,7 @@ def _step(t: float, dt: float, x: tuple, u, cfg: Config):
     return x, _new(_Outputs, output(x))
 
 
-def _save(x: tuple) -> list[float]:
-    return list(x)
-
-
-def _restore(data: list, cfg: Config) -> tuple:
-    x = tuple(float(v) for v in data)
-    if len(x) != N_STATE:
-        raise ParameterError(f"baseline state: {N_STATE} values expected, got {len(x)}")
-    return x
+_save, _restore = flat_state(N_STATE, "baseline")
 
 
 STEPPER = Stepper(declaration=DECLARATION, configure=configure, initial=_initial,

@@ -27,18 +27,20 @@ from mavigc.components.igc.law import (
     output,
     step,
 )
-from mavigc.fmi.component import FileCache, ParameterError, SampleClock, Stepper
+from mavigc.fmi.component import FileCache, SampleClock, Stepper, flat_state
 
 __all__ = ["Config", "STEPPER", "configure"]
 
 _Outputs = DECLARATION.Outputs
 _new = tuple.__new__  # the Outputs tuple from the law's 3 commands, without _make's check
 
+
 class Config(NamedTuple):
     """What the stepper functions get as `params`: the law's gains and options, the clock."""
 
     law: LawParams
     clock: SampleClock
+
 
 def configure(values: dict[str, Any]) -> Config:
     """Parameters by FMU variable name -> `Config`; a bad gain file raises an InputError
@@ -53,11 +55,14 @@ def configure(values: dict[str, Any]) -> Config:
 
 _GAIN_FILES = FileCache()  # validated gain files, read once while unchanged
 
+
 def _initial(t0: float, u, cfg: Config):
     return initial(cfg.law)
 
+
 def _output(t: float, x, u, cfg: Config) -> tuple:
     return _new(_Outputs, output(t, x, u, cfg.law))
+
 
 def _step(t: float, dt: float, x, u, cfg: Config):
     ticks = cfg.clock.ticks(t, dt)
@@ -67,14 +72,9 @@ def _step(t: float, dt: float, x, u, cfg: Config):
             x = step(k * period, x, u, law, period)
     return x, _new(_Outputs, output(t + dt, x, u, cfg.law))
 
-def _save(x) -> list[float]:
-    return list(x)
 
-def _restore(data: list, cfg: Config):
-    x = tuple(float(v) for v in data)
-    if len(x) != N_STATE:
-        raise ParameterError(f"controller state: {N_STATE} values expected, got {len(x)}")
-    return x
+_save, _restore = flat_state(N_STATE, "controller")
+
 
 STEPPER = Stepper(declaration=DECLARATION, configure=configure, initial=_initial,
                   output=_output, step=_step, save=_save, restore=_restore)

@@ -33,7 +33,6 @@ class Weights:
         return cls(**{k: (tuple(v) if isinstance(v, list) else float(v)) for k, v in d.items()})
 
 
-
 def weight_state_space(w: Weights):
     """Continuous realisations (A, B, C, D) of W1 (2 ch) and W2 (2 ch) as diagonal systems."""
     k1 = np.asarray(w.w1_gain, float)

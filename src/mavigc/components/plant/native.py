@@ -212,7 +212,6 @@ def default_data_file() -> Path:
     return _default_path()
 
 
-
 def sources() -> list[tuple[str, str]]:
     """The plant's generated C files, in include order (the NativeSpec `generate` hook)."""
     name, text = kernel_source()

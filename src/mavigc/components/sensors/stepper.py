@@ -61,6 +61,7 @@ def channel_streams(i: int) -> tuple[int, int]:
     base = 2 * i if i < _FIRST else GPS_STREAMS[-1] + 1 + 2 * (i - _FIRST)
     return base, base + 1
 
+
 _IN = {name: i for i, name in enumerate(DECLARATION.inputs)}
 _CH_IN = tuple(_IN[c] for c in CHANNELS)
 

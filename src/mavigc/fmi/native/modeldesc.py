@@ -55,6 +55,7 @@ INTENDED_DIFFERENCES = {
                           "pythonfmu build says true (CPython with numpy in the host)",
 }
 
+
 @dataclass(frozen=True)
 class FmiVar:
     """One variable as FMI sees it."""

@@ -27,7 +27,6 @@ import json
 import logging
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -37,7 +36,7 @@ from typing import Any
 
 from mavigc.fmi.errors import InputError, OutputPathError
 from mavigc.mission.campaign.spec import Campaign, CampaignError, canonical
-from mavigc.mission.campaign.store import read_rows, write_atomic
+from mavigc.mission.campaign.store import read_rows, write_atomic, write_via
 from mavigc.mission.campaign.worker import close_helpers, failure_row, run_isolated
 
 __all__ = ["CampaignRun", "run_campaign", "default_out_dir", "read_rows", "FILES"]
@@ -474,16 +473,5 @@ def _write_series(out_dir: Path, index: int, series: dict) -> None:
 
     folder = out_dir / "timeseries"
     folder.mkdir(exist_ok=True)
-    path = folder / f"run-{index:06d}.csv"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
-    os.close(fd)
-    try:
-        write_csv(Path(tmp), SimpleNamespace(**series))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise OSError(exc.errno, exc.strerror, str(path)) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_via(folder / f"run-{index:06d}.csv",
+              lambda tmp: write_csv(tmp, SimpleNamespace(**series)))

@@ -31,6 +31,7 @@ from mavigc.mission.stats import percentiles, wilson
 
 __all__ = ["write_report", "table_columns"]
 
+
 def _complete(r: dict) -> bool:
     return r["status"] == "complete"
 

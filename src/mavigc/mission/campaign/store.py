@@ -5,30 +5,42 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
-__all__ = ["read_rows", "write_atomic"]
+__all__ = ["read_rows", "write_atomic", "write_via"]
 
 
 def write_atomic(path: Path, text: str | bytes) -> None:
     """Write `path` whole or not at all (a temporary file, then a rename). An OSError
     (a full disk) names `path`, not the temporary file."""
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb" if isinstance(text, bytes) else "w",
+                  **({} if isinstance(text, bytes) else {"encoding": "utf-8"})) as f:
+            f.write(text)
+
+    write_via(path, write)
+
+
+def write_via(path: Path, write: Callable[[Path], None]) -> None:
+    """`write(tmp)` fills a temporary file next to `path`, which then replaces `path` in
+    one rename: `path` is whole or untouched. An OSError names `path`; the temporary is
+    removed on any failure."""
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror, str(path)) from None
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w",
-                       **({} if isinstance(text, bytes) else {"encoding": "utf-8"})) as f:
-            f.write(text)
+        write(tmp)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -271,15 +271,39 @@ static int model_configure(MavInstance *m) {
     SupData *d = SD(m), c;
     char b[40], b2[40], rep[300];
     int k;
-    struct {
+#define SUP_STRING(name, CHOICES) {#name, V_##name, SUP_##CHOICES, SUP_##CHOICES##_REPR}
+    const struct {
         const char *name;
         double value;
-    } reals[12];
-    struct {
+    } reals[] = {
+        {"r_t", V_r_t},
+        {"R_min", V_R_min},
+        {"phi_r", V_phi_r},
+        {"rho_switch", V_rho_switch},
+        {"missed_margin", V_missed_margin},
+        {"sample_period", V_sample_period},
+        {"rho_hysteresis", V_rho_hysteresis},
+        {"h_ref_default", V_h_ref_default},
+        {"R_rollhold", V_R_rollhold},
+        {"rollhold_margin", V_rollhold_margin},
+        {"airspeed", V_airspeed},
+        {"propagation_max", V_propagation_max},
+    };
+    const struct {
         const char *name, *value;
         const char *const *choices;
         const char *choices_repr;
-    } strings[8];
+    } strings[] = {
+        SUP_STRING(chi_source, CHI_SOURCE),
+        SUP_STRING(feasibility, FEASIBILITY),
+        SUP_STRING(missed_arming, MISSED_ARMING),
+        SUP_STRING(feasibility_sin, FEASIBILITY_SIN),
+        SUP_STRING(reach_position, REACH_POSITION),
+        SUP_STRING(feasibility_target, FEASIBILITY_TARGET),
+        SUP_STRING(on_missed, ON_MISSED),
+        SUP_STRING(reach_check, REACH_CHECK),
+    };
+#undef SUP_STRING
     memset(&c, 0, sizeof c);
     if (sup_parse_waypoints(m, V_waypoints, &c.wp, &c.n_wp) != 0) return -1;
 #define SUP_FAIL(...)                                            \
@@ -287,19 +311,7 @@ static int model_configure(MavInstance *m) {
         free(c.wp);                                              \
         return mav_fail(m, "SupervisorParamError", __VA_ARGS__); \
     } while (0)
-    reals[0].name = "r_t"; reals[0].value = V_r_t;
-    reals[1].name = "R_min"; reals[1].value = V_R_min;
-    reals[2].name = "phi_r"; reals[2].value = V_phi_r;
-    reals[3].name = "rho_switch"; reals[3].value = V_rho_switch;
-    reals[4].name = "missed_margin"; reals[4].value = V_missed_margin;
-    reals[5].name = "sample_period"; reals[5].value = V_sample_period;
-    reals[6].name = "rho_hysteresis"; reals[6].value = V_rho_hysteresis;
-    reals[7].name = "h_ref_default"; reals[7].value = V_h_ref_default;
-    reals[8].name = "R_rollhold"; reals[8].value = V_R_rollhold;
-    reals[9].name = "rollhold_margin"; reals[9].value = V_rollhold_margin;
-    reals[10].name = "airspeed"; reals[10].value = V_airspeed;
-    reals[11].name = "propagation_max"; reals[11].value = V_propagation_max;
-    for (k = 0; k < 12; ++k)
+    for (k = 0; k < (int)(sizeof reals / sizeof reals[0]); ++k)
         if (!isfinite(reals[k].value))
             SUP_FAIL("%s: must be a finite number, got %s", reals[k].name,
                      mav_repr(reals[k].value, b));
@@ -319,25 +331,6 @@ static int model_configure(MavInstance *m) {
     if (!(0.0 <= V_rho_hysteresis && V_rho_hysteresis < SUP_PI - V_rho_switch))
         SUP_FAIL("rho_hysteresis: must be in [0, pi - rho_switch) rad, got %s",
                  mav_repr(V_rho_hysteresis, b));
-    strings[0].name = "chi_source"; strings[0].value = V_chi_source;
-    strings[0].choices = SUP_CHI_SOURCE; strings[0].choices_repr = SUP_CHI_SOURCE_REPR;
-    strings[1].name = "feasibility"; strings[1].value = V_feasibility;
-    strings[1].choices = SUP_FEASIBILITY; strings[1].choices_repr = SUP_FEASIBILITY_REPR;
-    strings[2].name = "missed_arming"; strings[2].value = V_missed_arming;
-    strings[2].choices = SUP_MISSED_ARMING; strings[2].choices_repr = SUP_MISSED_ARMING_REPR;
-    strings[3].name = "feasibility_sin"; strings[3].value = V_feasibility_sin;
-    strings[3].choices = SUP_FEASIBILITY_SIN;
-    strings[3].choices_repr = SUP_FEASIBILITY_SIN_REPR;
-    strings[4].name = "reach_position"; strings[4].value = V_reach_position;
-    strings[4].choices = SUP_REACH_POSITION;
-    strings[4].choices_repr = SUP_REACH_POSITION_REPR;
-    strings[5].name = "feasibility_target"; strings[5].value = V_feasibility_target;
-    strings[5].choices = SUP_FEASIBILITY_TARGET;
-    strings[5].choices_repr = SUP_FEASIBILITY_TARGET_REPR;
-    strings[6].name = "on_missed"; strings[6].value = V_on_missed;
-    strings[6].choices = SUP_ON_MISSED; strings[6].choices_repr = SUP_ON_MISSED_REPR;
-    strings[7].name = "reach_check"; strings[7].value = V_reach_check;
-    strings[7].choices = SUP_REACH_CHECK; strings[7].choices_repr = SUP_REACH_CHECK_REPR;
     for (k = 0; k < 6; ++k)
         if (sup_choice(strings[k].value, strings[k].choices, 2) < 0) {
             sup_str_repr(strings[k].value, strlen(strings[k].value), rep, sizeof rep);
