@@ -34,13 +34,13 @@ from collections import namedtuple
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple
 
 from mavigc.fmi.errors import FmuDefinitionError, InputError
 
 __all__ = ["CAUSALITIES", "TYPES", "Var", "Declaration", "Stepper", "SampleClock", "real",
            "integer", "boolean", "string", "ParameterError", "check_finite_inputs", "held_output",
-           "FileCache", "flat_state"]
+           "FileCache", "SampledLaw", "flat_state"]
 
 CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
 TYPES = ("Real", "Integer", "Boolean", "String")
@@ -333,6 +333,14 @@ class Stepper:
                                      f"{name!r} (parameters: {', '.join(values)})")
             values[name] = value
         return values
+
+
+class SampledLaw(NamedTuple):
+    """What the stepper functions of a law sampled on a fixed grid get as `params`: the
+    law's configuration (gains, options) and its sample clock."""
+
+    law: Any
+    clock: SampleClock
 
 
 class FileCache:

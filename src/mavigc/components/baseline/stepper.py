@@ -10,24 +10,18 @@ master in the order supervisor -> controller -> plant, the command applied over
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 from mavigc.components.baseline.interface import DECLARATION, SAMPLE_PERIOD
-from mavigc.components.baseline.law import N_STATE, Law, initial, make_law, output, step
+from mavigc.components.baseline.law import N_STATE, initial, make_law, output, step
 from mavigc.components.baseline.params import GUIDANCE_CHOICES, BaselineParamError, load_params
-from mavigc.fmi.component import FileCache, SampleClock, Stepper, flat_state
+from mavigc.fmi.component import FileCache, SampleClock, SampledLaw, Stepper, flat_state
 
 __all__ = ["Config", "STEPPER", "configure"]
 
 _Outputs = DECLARATION.Outputs
 _new = tuple.__new__  # the Outputs tuple from the law's 3 commands, without _make's check
-
-
-class Config(NamedTuple):
-    """What the stepper functions get as `params`: the law and its clock."""
-
-    law: Law
-    clock: SampleClock
+Config = SampledLaw  # the stepper's params: the law (baseline.law.Law) and its clock
 
 
 _FILES = FileCache()  # validated parameter files, read once while unchanged

@@ -13,13 +13,12 @@ master in the order supervisor -> controller -> plant, the command applied over
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any, NamedTuple
+from typing import Any
 
 from mavigc.components.igc.gains import SAMPLE_PERIOD, default_gain_path
 from mavigc.components.igc.interface import DECLARATION, LAW_OPTIONS, LAW_SWITCHES
 from mavigc.components.igc.law import (
     N_STATE,
-    LawParams,
     check_options,
     check_switches,
     initial,
@@ -27,19 +26,13 @@ from mavigc.components.igc.law import (
     output,
     step,
 )
-from mavigc.fmi.component import FileCache, SampleClock, Stepper, flat_state
+from mavigc.fmi.component import FileCache, SampleClock, SampledLaw, Stepper, flat_state
 
 __all__ = ["Config", "STEPPER", "configure"]
 
 _Outputs = DECLARATION.Outputs
 _new = tuple.__new__  # the Outputs tuple from the law's 3 commands, without _make's check
-
-
-class Config(NamedTuple):
-    """What the stepper functions get as `params`: the law's gains and options, the clock."""
-
-    law: LawParams
-    clock: SampleClock
+Config = SampledLaw  # the stepper's params: the law (igc.law.LawParams) and its clock
 
 
 def configure(values: dict[str, Any]) -> Config:

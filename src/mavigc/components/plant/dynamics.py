@@ -34,7 +34,7 @@ so the physics is edited here only (the translatable subset: `plant.kernel`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import fields, make_dataclass
 from math import asin, atan2, cos, exp, pi, sin, sqrt
 
 import numpy as np
@@ -48,82 +48,39 @@ __all__ = ["Constants", "constants", "rotor", "air_angles", "loads", "rhs", "der
 _TWO_PI = 2.0 * pi
 
 
-@dataclass(frozen=True, slots=True)
-class Constants:
-    """The constants of the equations for one parameter set (SI units), folded once.
-
-    Fields named like a `PlantParams` field are that parameter; the others are derived
-    (`constants`). The field order is the order of the constant array of the C kernel.
-    """
-
-    # environment, mass, inertia (Gamma terms, Beard & McLain eq. 3.13)
-    rho_air: float  # kg/m3
-    g: float  # m/s2
-    inv_mass: float  # 1/kg
-    Iyy: float  # kg m^2
-    G1: float
-    G2: float
-    G3: float
-    G4: float
-    G5: float
-    G6: float
-    G7: float
-    G8: float
-    # geometry
-    area: float  # wing area S = b c [m^2]
-    span: float
-    chord: float
-    fin_arm: float
-    fin_height: float
-    # aerodynamics
-    CL0: float
-    CL_alpha: float
-    CL_q: float
-    CL_de: float
-    alpha_stall: float
-    stall_sharpness: float
-    CD0: float
-    CD_k: float
-    CD_beta: float
-    Cm0: float
-    Cm_alpha: float
-    Cm0_tail: float
-    Cm_alpha_tail: float
-    Cm_q: float
-    Cm_de: float
-    CY_beta: float
-    CY_beta_fin: float
-    CY_dr: float
-    Cl_beta: float
-    Cl_p: float
-    Cl_r: float
-    Cn_beta: float
-    Cn_p: float
-    Cn_r: float
+#: the parameters the equations do not read: folded into `_DERIVED`, or the actuator
+#: limits (`saturate_inputs` reads them from the PlantParams)
+_NOT_READ = frozenset({"mass", "s_xx", "s_yy", "s_zz", "s_xz", "prop_ct0", "prop_ct1",
+                       "prop_inertia", "thrust_yaw", "swirl_gain", "elevator_min",
+                       "elevator_max", "rudder_min", "rudder_max", "thrust_min", "thrust_max"})
+#: the constants folded from the parameters (`_fold`), SI units
+_DERIVED = (
+    "inv_mass",  # 1/m [1/kg]
+    "Iyy",  # [kg m^2]
+    "G1", "G2", "G3", "G4", "G5", "G6", "G7", "G8",  # Gamma terms (Beard & McLain eq. 3.13)
+    "area",  # wing area S = b c [m^2]
+    "prop_d5",  # D^5 [m^5]
     # propeller: T = rho D^4 (ct0 n^2 + ct1 (V/D) n) = a n^2 + b V n -> n [rev/s]
-    prop_diameter: float  # D [m]
-    prop_d5: float  # D^5 [m^5]
-    rotor_b: float  # rho D^3 ct1 [kg]
-    rotor_2a: float  # 2 rho D^4 ct0 [kg m]
-    rotor_4a: float  # 4 rho D^4 ct0 [kg m]
-    prop_cp0: float
-    prop_cp1: float
-    prop_cp2: float
-    prop_sense: float
-    rotor_momentum: float  # sense I_p [kg m^2]: h = rotor_momentum * Omega
-    prop_x: float
-    thrust_z: float
-    thrust_cos: float  # cos(thrust_yaw)
-    thrust_sin: float  # sin(thrust_yaw)
+    "rotor_b",  # rho D^3 ct1 [kg]
+    "rotor_2a",  # 2 rho D^4 ct0 [kg m]
+    "rotor_4a",  # 4 rho D^4 ct0 [kg m]
+    "rotor_momentum",  # sense I_p [kg m^2]: h = rotor_momentum * Omega
+    "thrust_cos", "thrust_sin",  # cos, sin(thrust_yaw)
     # slipstream: Vs^2/V^2 = 1 + 2 T/(rho A_p V^2); swirl = sense k Q/(rho A_p Vs^2 D/2)
-    disc_area: float  # A_p = pi D^2 / 4 [m^2]
-    swirl: float  # sense * swirl_gain
-    wash_tail: float
-    wash_fin: float
-    wash_wing: float
-    # servos
-    servo_wn2: float  # 1/s2
-    servo_2zwn: float  # 1/s
+    "disc_area",  # A_p = pi D^2 / 4 [m^2]
+    "swirl",  # sense * swirl_gain
+)
+Constants = make_dataclass(
+    "Constants",
+    [(f.name, float) for f in fields(PlantParams) if f.name not in _NOT_READ]
+    + [(name, float) for name in _DERIVED],
+    frozen=True, slots=True)
+Constants.__module__ = __name__  # (make_dataclass's module= is Python 3.12)
+Constants.__doc__ = """The constants of the equations for one parameter set (SI units), folded once.
+
+The `PlantParams` fields the equations read (all but `_NOT_READ`), in their order, then
+`_DERIVED` (`constants`). The field order is the order of the constant array of the C
+kernel."""
 
 
 def _fold(p: PlantParams) -> Constants:
