@@ -139,3 +139,19 @@ def test_fmu_that_does_not_fit_its_role_is_refused_with_a_diff(tmp_path, capsys,
         "- airspeed: missing (role 'plant' must publish it: output Real [m/s])"]
     assert not (tmp_path / "out").exists()
 
+
+def test_a_parameter_missing_from_an_older_build_says_rebuild():
+    """A scenario setting a parameter the built FMU lacks but this version's component
+    declares (fmus/ built before a `git pull`): the error says the build is older than the
+    sources and how to rebuild it; a name no version has gets no such hint."""
+    from dataclasses import replace
+
+    from mavigc.components.supervisor.interface import DECLARATION
+    from mavigc.cosim.system import interface_of_declaration
+    from mavigc.mission.scenario import _stale_hint
+
+    itf = replace(interface_of_declaration(DECLARATION),
+                  path=Path("fmus/native/WaypointSupervisor.fmu"))
+    hint = _stale_hint(itf, "rollhold_tight")
+    assert "built from older sources" in hint and "mav-igc build --native --out fmus/native" in hint
+    assert _stale_hint(itf, "rollhold_tightt") == ""

@@ -393,12 +393,28 @@ def _resolve_files(ctx: Reader, components: list[ComponentSpec], context: _Conte
     return out
 
 
+def _stale_hint(itf: Interface, name: str) -> str:
+    """When `itf` is one of our components built before its declaration had `name` (a
+    build older than the sources): say so and how to rebuild; else ''."""
+    from mavigc.registry import components
+
+    for unit in components().values():
+        decl = unit.declaration
+        if decl.model_name == itf.model_name and name in {v.name for v in decl.variables}:
+            native = "native" in itf.path.parts
+            return (f"; this version's {decl.model_name} has it: {itf.path} was built from "
+                    f"older sources (rebuild: mav-igc build{' --native' if native else ''}"
+                    f" --out {itf.path.parent})")
+    return ""
+
+
 def _check_types(ctx: Reader, spec: ComponentSpec, itf: Interface) -> None:
     for k, v in spec.parameters.items():
         key = spec.keys.get(k, f"{spec.role}.parameters.{k}")
         var = itf.variables.get(k)
         if var is None:
-            raise ctx.err(key, f"{itf.path.name} ({spec.role}) has no variable '{k}'")
+            raise ctx.err(key, f"{itf.path.name} ({spec.role}) has no variable '{k}'"
+                          + _stale_hint(itf, k))
         if var.causality not in ("parameter", "input"):
             raise ctx.err(key, f"'{k}' in {itf.path.name} is an {var.causality}, "
                           "not a parameter or input")
