@@ -1,6 +1,6 @@
 """The baseline's gains by successive loop closure (Beard and McLain ch. 6), host side.
 
-    python -m baseline.design [--spec FILE] [--out FILE] [--check]
+    python -m mavigc.components.baseline.design [--spec FILE] [--out FILE] [--check]
 
 From the design spec (`data/baseline_design.toml`) and the plant's own trim and numerical
 linearisation at the spec's airspeed (`baseline.linear.plant_loop`: the 15-state model of
@@ -317,7 +317,7 @@ def _step_text(steps: dict, name: str) -> str:
 def law_file_text(d: Design) -> str:
     """The law file: one {value, unit, source} table per BaselineParams field (SI values
     at full precision, repr)."""
-    lines = ["# The baseline law's parameters, written by `python -m baseline.design` from",
+    lines = ["# The baseline law's parameters, written by `python -m mavigc.components.baseline.design` from",
              "# baseline_design.toml and the plant's linearisation (do not edit: re-run the",
              "# design). Every entry is a {value, unit, source} table, SI units and radians.",
              ""]
@@ -333,7 +333,7 @@ def _toml_string(s: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baseline.design", description=__doc__
+    ap = argparse.ArgumentParser(prog="python -m mavigc.components.baseline.design", description=__doc__
                                  .split("\n\n")[0])
     ap.add_argument("--spec", default=None, help="design spec (default: the packaged one)")
     ap.add_argument("--out", default=None,

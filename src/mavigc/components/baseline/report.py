@@ -1,6 +1,6 @@
 """Closed-loop modes and margins of the baseline, with the IGC's machinery (host side).
 
-    python -m baseline.report [--param-file FILE] [--json]
+    python -m mavigc.components.baseline.report [--param-file FILE] [--json]
 
 The loop is the one the law flies, linearised (`baseline.linear`): broken at the plant
 input (the three commands), `igc.margins.loop_margins` gives the balanced disk
@@ -108,7 +108,7 @@ def _modes_line(modes: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baseline.report",
+    ap = argparse.ArgumentParser(prog="python -m mavigc.components.baseline.report",
                                  description="closed-loop modes and margins of the baseline")
     ap.add_argument("--param-file", default=None, help="law file (default: the packaged)")
     ap.add_argument("--json", action="store_true", help="print JSON")
