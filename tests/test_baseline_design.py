@@ -39,8 +39,9 @@ def designed():
 
 
 def test_the_design_writes_the_packaged_law_file_bit_for_bit(designed):
-    """python -m mavigc.components.baseline.design reproduces data/baseline.toml byte for byte (the same
-    spec, the same plant, the same code), and the file loads as the law's parameters."""
+    """python -m mavigc.components.baseline.design reproduces data/baseline.toml byte for
+    byte (the same spec, the same plant, the same code), and the file loads as the law's
+    parameters."""
     assert law_file_text(designed) == packaged_path("baseline.toml").read_text()
     assert asdict(P) == designed.values
 

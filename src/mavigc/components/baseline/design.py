@@ -317,9 +317,10 @@ def _step_text(steps: dict, name: str) -> str:
 def law_file_text(d: Design) -> str:
     """The law file: one {value, unit, source} table per BaselineParams field (SI values
     at full precision, repr)."""
-    lines = ["# The baseline law's parameters, written by `python -m mavigc.components.baseline.design` from",
-             "# baseline_design.toml and the plant's linearisation (do not edit: re-run the",
-             "# design). Every entry is a {value, unit, source} table, SI units and radians.",
+    lines = ["# The baseline law's parameters, written by",
+             "# `python -m mavigc.components.baseline.design` from baseline_design.toml and",
+             "# the plant's linearisation (do not edit: re-run the design). Every entry is a",
+             "# {value, unit, source} table, SI units and radians.",
              ""]
     for f in fields(BaselineParams):
         lines += [f"[{f.name}]", f"value = {float(d.values[f.name])!r}",
@@ -333,8 +334,8 @@ def _toml_string(s: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mavigc.components.baseline.design", description=__doc__
-                                 .split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mavigc.components.baseline.design",
+                                 description=__doc__.split("\n\n")[0])
     ap.add_argument("--spec", default=None, help="design spec (default: the packaged one)")
     ap.add_argument("--out", default=None,
                     help=f"law file to write (default: the packaged {PARAM_FILE})")
