@@ -267,3 +267,57 @@ def test_fixed_step_rules(ctl):
         st, msgs = c.run(c.fmu.setReal, [c.vr("sample_period")], [0.04])
         assert st == ERROR
         refusal(msgs, "'sample_period'", "a constant", "can never be set")
+
+
+# The inputs of the rectangle mission's controller sample at t = 68.06 s in a steady wind
+# (wind_north, wind_east below): y_d = d (r0 / r_a)^2 with r0 / r_a = 40 / 102.2179...,
+# whose square is one ulp apart as CPython's ** (the C library's pow) and as x * x (what
+# GCC and Clang fold pow(x, 2.0) into, even without fast-math).
+WIND = {"plant.parameters.wind_north": -0.12358866539273623,
+        "plant.parameters.wind_east": -0.7592235181637504}
+WIND_TICK = {"q": -0.0026349798136766278, "theta": 0.2314936685302004,
+             "h": 19.94104843297848, "p": -0.0069915692459894315, "r": 0.018487109483107295,
+             "phi": -0.0202187654997362, "miss_distance": -39.74605998834615,
+             "phi_ref": 0.0, "h_ref": 20.0, "mode": 0, "range": 102.21797116016499,
+             "airspeed": 8.006648575611733, "waypoint_index": 5}
+
+
+@pytest.mark.parametrize("transfer_time", [0.0, 1.0])
+def test_range_scaling_squares_with_the_c_librarys_pow(ctl, monkeypatch, transfer_time):
+    """y_d = d (r0 / max(r_a, r0)) ** 2: the C squares with the library's pow, as CPython's
+    float ** does, not with the x * x a compiler substitutes for pow(x, 2.0) (one ulp
+    apart here: the rectangle mission in the wind WIND flew a different rudder command
+    at t = 68.08 s native than in process)."""
+    from mavigc.components.igc.law import scaled_miss_distance
+
+    q = 40.0 / WIND_TICK["range"]
+    assert math.pow(q, 2.0) != q * q  # the inputs still tell the two apart
+    assert scaled_miss_distance(WIND_TICK["miss_distance"], WIND_TICK["range"], 40.0) \
+        != WIND_TICK["miss_distance"] * (q * q)
+    drive = {name: [float(v), 0.0, 0.0, 0.0] for name, v in WIND_TICK.items()}
+    start = {"transfer_time": transfer_time}
+    ref = _python_trajectory(20, drive, start=start)
+    monkeypatch.setitem(tc.DRIVES, "IgcController", drive)
+    got = tc.trajectory(ctl, "IgcController", 20, start)
+    tc.assert_rows_equal(ref, got, "controller on the wind case's inputs")
+
+
+def test_rectangle_in_a_steady_wind_native_is_in_process_bit_for_bit():
+    """The wind case that found the pow(x, 2.0) substitution (WIND), flown to just past its
+    first difference (t = 68.08 s): all three native FMUs = mission.run.run_direct, every
+    signal."""
+    import tomllib
+
+    from mavigc.mission.campaign.spec import set_key
+    from mavigc.mission.run import run_direct
+    from mavigc.mission.scenario import load_scenario
+
+    path = REPO / "scenarios" / "rectangle.toml"
+    case = dict(WIND, duration=68.2)
+    got = run_mission(path, mission_fmus(native_fmu), **case)
+    doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key, value in case.items():
+        set_key(doc, key, value)
+    direct = run_direct(load_scenario(path, data=doc, check_fmus=False)).result
+    assert got.data.shape == direct.data.shape and got.time[-1] >= 68.08, got.time[-1]
+    assert max_difference(got, direct) == 0.0

@@ -70,7 +70,16 @@ def c_string(text: str, width: int = 96) -> str:
 #: pow: a negative base with an integral exponent is raised as |base| and the sign put
 #: back; 1 ** w is 1. Python raises where this returns NaN or inf (0 ** negative,
 #: negative ** fraction, overflow); the callers check the results are finite.
+#: pow is called through a volatile pointer, so no compiler can substitute it: GCC 12
+#: -O2 folds pow(x, 2.0) into x * x and pow(x, -1.0) into 1 / x even with
+#: -fno-fast-math (LLVM's library-call simplifier does the same), but CPython calls the
+#: library's pow, which is not correctly rounded (glibc: < 0.52 ulp) where x * x is: the
+#: two differ in the last bit for some x (x = 40 / 102.21797116016499: the controller's
+#: range-scaled miss distance, one ulp of rudder in the wind).
 PY_POW_C = """\
+/* the C library's pow, never a compiler's substitute (x * x for pow(x, 2.0)) */
+static double (*volatile py_libm_pow)(double, double) = pow;
+
 static double py_pow(double iv, double iw)
 {
     int negate = 0;
@@ -81,7 +90,7 @@ static double py_pow(double iv, double iw)
         iv = -iv;
     }
     if (iv == 1.0) return negate ? -1.0 : 1.0;
-    ix = pow(iv, iw);
+    ix = py_libm_pow(iv, iw);
     return negate ? -ix : ix;
 }
 """
