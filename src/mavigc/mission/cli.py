@@ -210,6 +210,17 @@ def _missing_extra(command: str, exc: Exception) -> int:
     return 1
 
 
+def single_thread_blas() -> None:
+    """One OpenBLAS thread for this process and its workers unless the user chose
+    (OPENBLAS_NUM_THREADS set): OpenBLAS starts a thread per core when numpy is imported,
+    0.13 s of CPU per process measured here (2 cores), and no flight or campaign uses BLAS
+    (the laws run on floats, the plant in C or on small arrays); a campaign's workers are
+    processes already, and `design` pins one thread itself (`mission.designenv`). Must run
+    before numpy is imported to take effect."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def console_main() -> None:
     """The `mav-igc` executable: `main`, then exit with its code.
 
@@ -224,10 +235,13 @@ def console_main() -> None:
     `mav-igc design` first re-executes itself on the pinned numerics of
     `mission.designenv` (reproducible gains), unless they are pinned already.
     """
-    from mavigc.mission.designenv import maybe_reexec
-
+    single_thread_blas()
     # `design` runs on the reference numerics (pinned BLAS kernels): it re-executes itself
-    maybe_reexec(sys.argv[1:], __spec__.name if __spec__ else __name__)
+    # (designenv imports importlib.metadata and more: 65 ms, so only for design)
+    if next((a for a in sys.argv[1:] if not a.startswith("-")), None) == "design":
+        from mavigc.mission.designenv import maybe_reexec
+
+        maybe_reexec(sys.argv[1:], __spec__.name if __spec__ else __name__)
     try:
         code = main()
     except SystemExit as exc:  # argparse: --help (0), a usage error (2)
