@@ -553,13 +553,17 @@ class _Figures:
             ax[3].plot(*line(f"plant.{n}", deg), "-", color=c, lw=1.0, label=n)
         ax[3].set_ylabel("body rates [deg/s]")
         ax[3].set_xlabel("time [s]" + self.coarse)
-        self.time_marks(ax)
+        self._finish_stack(fig, ax, "attitude and body rates", "states.png", 0.95)
+
+    def _finish_stack(self, fig, ax, what: str, fname: str, top: float,
+                      hold: bool = True) -> None:
+        """A stack of time plots: the time marks, grids and legends, the title, saved."""
+        self.time_marks(ax, hold=hold)
         for a in ax:
             a.grid(True, alpha=0.3)
             self.legend(a)
-        self.titles(ax[0], "attitude and body rates")
-        self.save(fig, "states.png", {**self.narrow, "top": 0.95, "bottom": 0.06,
-                                      "hspace": 0.1})
+        self.titles(ax[0], what)
+        self.save(fig, fname, {**self.narrow, "top": top, "bottom": 0.06, "hspace": 0.1})
 
     def _heading(self, a) -> None:
         """Heading psi wrapped to one turn (compass ticks) and the bearing to the active
@@ -606,13 +610,8 @@ class _Figures:
                           label=f"stall {ctx.stall_speed:g} m/s")
         ax[3].set_ylabel("airspeed [m/s]")
         ax[3].set_xlabel("time [s]" + self.coarse)
-        self.time_marks(ax, hold=False)
-        for a in ax:
-            a.grid(True, alpha=0.3)
-            self.legend(a)
-        self.titles(ax[0], "control inputs and airspeed")
-        self.save(fig, "inputs.png", {**self.narrow, "top": 0.94, "bottom": 0.06,
-                                      "hspace": 0.1})
+        self._finish_stack(fig, ax, "control inputs and airspeed", "inputs.png", 0.94,
+                           hold=False)
 
     def _control(self, a, n, lim, unit, scale) -> None:
         """One control: actual and commanded, the trim, the limits (drawn when near, else
