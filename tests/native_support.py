@@ -4,6 +4,8 @@ compiler, the staged sources, runs of our master on scenarios with chosen FMU fi
 from __future__ import annotations
 
 import atexit
+import importlib
+import math
 import os
 import shutil
 import subprocess
@@ -222,3 +224,31 @@ def read_host_rows(stdout: str):
 
     rows = [[float(x) for x in line.split(",")] for line in stdout.splitlines() if line]
     return np.asarray(rows, dtype=np.float64)
+
+
+def stepper_trajectory(component: str, steps: int, drive: dict, dt: float, start=None,
+                       states: list | None = None) -> list[list[float]]:
+    """The STEPPER of mavigc.components.<component> driven as test_conformance.trajectory
+    drives an FMU (input = a + b t + c sin(w t) per `drive` entry, Integers rounded;
+    parameters `start`): the output rows, the law's state after each step appended to
+    `states`."""
+    pkg = f"mavigc.components.{component}"
+    d = importlib.import_module(f"{pkg}.interface").DECLARATION
+    stepper = importlib.import_module(f"{pkg}.stepper").STEPPER
+
+    def inputs(t):
+        u = d.start_values("input")
+        for name, (a, b, c, w) in drive.items():
+            x = a + b * t + c * math.sin(w * t)
+            u[name] = round(x) if d.var(name).type == "Integer" else x
+        return d.Inputs(**u)
+
+    cfg = stepper.configure(stepper.parameter_values(start))
+    x = stepper.initial(0.0, inputs(0.0), cfg)
+    rows = [list(stepper.output(0.0, x, inputs(0.0), cfg))]
+    for k in range(steps):
+        x, y = stepper.step(k * dt, dt, x, inputs(k * dt), cfg)
+        rows.append(list(y))
+        if states is not None:
+            states.append(list(x))
+    return rows

@@ -30,6 +30,7 @@ from native_support import (
     native_fmu,
     run_mission,
     staged_sources,
+    stepper_trajectory,
 )
 
 pytestmark = pytest.mark.integration
@@ -182,27 +183,7 @@ def test_hypot_is_math_hypot(probe, tmp_path):
 # ------------------------------------------------------------------ the FMU, driven
 def _python_trajectory(steps: int, drive: dict, dt: float = tc.STEP, start=None,
                        states: list | None = None) -> list[list[float]]:
-    """baseline.stepper.STEPPER driven as test_conformance.trajectory drives an FMU
-    (parameters `start`); the law's state after each step appended to `states`."""
-    from mavigc.components.baseline.interface import DECLARATION as d
-    from mavigc.components.baseline.stepper import STEPPER
-
-    def inputs(t):
-        u = d.start_values("input")
-        for name, (a, b, c, w) in drive.items():
-            x = a + b * t + c * math.sin(w * t)
-            u[name] = round(x) if d.var(name).type == "Integer" else x
-        return d.Inputs(**u)
-
-    cfg = STEPPER.configure(STEPPER.parameter_values(start))
-    x = STEPPER.initial(0.0, inputs(0.0), cfg)
-    rows = [list(STEPPER.output(0.0, x, inputs(0.0), cfg))]
-    for k in range(steps):
-        x, y = STEPPER.step(k * dt, dt, x, inputs(k * dt), cfg)
-        rows.append(list(y))
-        if states is not None:
-            states.append(list(x))
-    return rows
+    return stepper_trajectory("baseline", steps, drive, dt, start, states)
 
 
 DRIVE = tc.DRIVES[NAME]  # a perturbed trim, a mode switch, the range through r0, ...

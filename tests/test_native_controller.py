@@ -27,6 +27,7 @@ from native_support import (
     native_fmu,
     pythonfmu_run,
     run_mission,
+    stepper_trajectory,
 )
 
 pytestmark = pytest.mark.integration
@@ -36,27 +37,7 @@ ctl = native_fixture("IgcController")
 
 def _python_trajectory(steps: int, drive: dict, dt: float = tc.STEP, start=None,
                        states: list | None = None) -> list[list[float]]:
-    """controller.stepper.STEPPER driven like test_conformance.trajectory drives an FMU
-    (parameters `start`); the law's state after each step appended to `states`."""
-    from mavigc.components.igc.interface import DECLARATION as d
-    from mavigc.components.igc.stepper import STEPPER
-
-    def inputs(t):
-        u = d.start_values("input")
-        for name, (a, b, c, w) in drive.items():
-            x = a + b * t + c * math.sin(w * t)
-            u[name] = round(x) if d.var(name).type == "Integer" else x
-        return d.Inputs(**u)
-
-    cfg = STEPPER.configure(STEPPER.parameter_values(start))
-    x = STEPPER.initial(0.0, inputs(0.0), cfg)
-    rows = [list(STEPPER.output(0.0, x, inputs(0.0), cfg))]
-    for k in range(steps):
-        x, y = STEPPER.step(k * dt, dt, x, inputs(k * dt), cfg)
-        rows.append(list(y))
-        if states is not None:
-            states.append(list(x))
-    return rows
+    return stepper_trajectory("igc", steps, drive, dt, start, states)
 
 
 def test_law_is_the_python_law_bit_for_bit(ctl):

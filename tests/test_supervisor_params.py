@@ -189,3 +189,34 @@ def test_the_pure_scenarios_switch_every_supervisor_extension_back(path):
     if path.stem not in ("pure_straight", "pure_rectangle"):
         expected["reach_check"] = "any"
     assert {k: settings.get(k) for k in expected} == expected
+
+
+def test_the_readme_table_lists_every_flight_extension_with_both_values():
+    """src/mavigc/components/supervisor/README.md, "Two configurations": a row per field
+    the data file changes (`flight_extensions`), its paper and flight columns those of
+    the dataclass and the data file (the README says a test holds it to them)."""
+    import re
+
+    from mavigc.components.supervisor.params import flight_extensions
+
+    readme = (Path(__file__).resolve().parents[1] / "src" / "mavigc" / "components"
+              / "supervisor" / "README.md").read_text()
+    section = readme.split("## Two configurations", 1)[1].split("\n## ", 1)[0]
+    rows = {m[1]: (m[2].strip(), m[3].strip())
+            for m in re.finditer(r"^\| `(\w+)` \| ([^|]+) \| ([^|]+) \|", section, re.M)}
+
+    def cell(v):
+        """The table's cell of a value: strings quoted in code, Booleans bare; None for a
+        number (the table gives it in its display unit)."""
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        return f'`"{v}"`' if isinstance(v, str) else None
+
+    paper = SupervisorParams(waypoints=DEFAULT_WAYPOINTS)
+    flight = load_params()
+    ext = flight_extensions(flight)
+    assert set(ext) <= set(rows), sorted(set(ext) - set(rows))
+    for name in ext:
+        want = (cell(getattr(paper, name)), cell(getattr(flight, name)))
+        if None not in want:
+            assert rows[name] == want, name
